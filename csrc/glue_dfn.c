@@ -5,13 +5,19 @@
  *   dfn_layout(params, mesh) -> (n, mu, ml, diff_id, scales)
  *   dfn_residual(params, mesh, y, yp, mode, value) -> res
  *   dfn_rest_state(params, mesh, soc, delta|None) -> y
- *   dfn_new(params, mesh, rtol, atol, linsol) -> capsule (linsol 0 band, 1 KLU) (the simulator; freed with the capsule)
+ *   dfn_new(params, mesh, rtol, atol, linsol[, integrator]) -> capsule (linsol 0 band, 1 KLU, 2 KLU analytic;
+ *       integrator 0 IDA, 1 battctl's BDF) (the simulator; freed with the capsule)
  *   dfn_rest(sim, t, soc, delta|None);  dfn_get_state(sim) -> (t, y);  dfn_set_state(sim, t, y)
  *   dfn_run(sim, seg_t, seg_mode, seg_val, t_out, limits, want_y) -> (out, y_out|None, term, stats)
+ *   dfn_step(sim, dt, mode, value, vmin, vmax, socmin, socmax) -> (row, film_before, term): one segment of
+ *       dt seconds from the simulator's time, the output row at its end (the closed-loop fast path)
  *   dfn_stats(sim) -> tuple
  * `mesh` is (nn, ns, np, nr_n, nr_p).  Python validates values; the glue checks shapes.
  */
 #include "glue_common.h"
+
+#include <math.h>
+#include <string.h>
 #include "dfn/dfn_model.h"
 #include "dfn/dfn_sim.h"
 #include "dfn/jac_sparse.h"
@@ -234,8 +240,8 @@ static PyObject *py_new(PyObject *module, PyObject *args)
 {
     PyObject *pobj, *mesh;
     double rtol, atol;
-    int linsol;
-    if (!PyArg_ParseTuple(args, "OOddi", &pobj, &mesh, &rtol, &atol, &linsol)) return NULL;
+    int linsol, integrator = BC_DFN_INT_IDA;
+    if (!PyArg_ParseTuple(args, "OOddi|i", &pobj, &mesh, &rtol, &atol, &linsol, &integrator)) return NULL;
     bc_dfn_params p;
     int nn, ns, np, nrn, nrp;
     if (parse_params(pobj, &p) < 0) return NULL;
@@ -246,7 +252,7 @@ static PyObject *py_new(PyObject *module, PyObject *args)
     bc_dfn_sim *s = NULL;
     int st;
     Py_BEGIN_ALLOW_THREADS
-    st = bc_dfn_sim_new(&p, nn, ns, np, nrn, nrp, rtol, atol, linsol, &s, &err);
+    st = bc_dfn_sim_new(&p, nn, ns, np, nrn, nrp, rtol, atol, linsol, integrator, &s, &err);
     Py_END_ALLOW_THREADS
     if (st != BC_OK) return bc_raise(module, &err, NULL);
     PyObject *cap = PyCapsule_New(s, SIM_CAPSULE, sim_destructor);
@@ -387,6 +393,43 @@ fail:
     return result;
 }
 
+static PyObject *py_step(PyObject *module, PyObject *args)
+{
+    PyObject *cap;
+    double dt, value, lim[BC_DFN_NLIM] = { NAN, NAN, NAN, NAN, NAN };
+    int mode;
+    if (!PyArg_ParseTuple(args, "Odiddddd", &cap, &dt, &mode, &value, &lim[0], &lim[1], &lim[2], &lim[3])) return NULL;
+    bc_dfn_sim *s = get_sim(cap);
+    if (s == NULL) return NULL;
+    if (!(dt > 0.0) || !isfinite(dt)) {
+        PyErr_SetString(PyExc_ValueError, "dt_s: must be positive and finite");
+        return NULL;
+    }
+    const double t0 = bc_dfn_sim_time(s);
+    const double d0 = bc_dfn_sim_mean_delta(s);
+    double seg_t[2] = { t0, t0 + dt }, out[2 * BC_DFN_NOUT];
+    int64_t nrow = 0;
+    int term = 0, st;
+    bc_err err;
+    bc_err_clear(&err);
+    Py_BEGIN_ALLOW_THREADS
+    st = bc_dfn_sim_run(s, 1, seg_t, &mode, &value, 1, &seg_t[1], lim, out, NULL, &nrow, &term, &err);
+    Py_END_ALLOW_THREADS
+    if (st != BC_OK) {
+        npy_intp dims[2] = { (npy_intp)nrow, BC_DFN_NOUT };
+        PyArrayObject *rows = (PyArrayObject *)PyArray_ZEROS(2, dims, NPY_FLOAT64, 0);
+        if (rows == NULL) return NULL;
+        memcpy(PyArray_DATA(rows), out, (size_t)nrow * BC_DFN_NOUT * sizeof(double));
+        PyObject *partial = Py_BuildValue("(Nd)", rows, d0);
+        if (partial == NULL) return NULL;
+        bc_raise(module, &err, partial);
+        Py_DECREF(partial);
+        return NULL;
+    }
+    const double *r = out + (nrow - 1) * BC_DFN_NOUT;
+    return Py_BuildValue("(dddddd)di", r[0], r[1], r[2], r[3], r[4], r[5], d0, term);
+}
+
 PyMethodDef bc_dfn_methods[] = {
     { "dfn_param_names", py_param_names, METH_NOARGS, "Names of the DFN parameters in C struct order." },
     { "dfn_layout", py_layout, METH_VARARGS, "(n, mu, ml, diff_id, scales) of a DFN mesh." },
@@ -398,6 +441,7 @@ PyMethodDef bc_dfn_methods[] = {
     { "dfn_get_state", py_get_state, METH_VARARGS, "(t, y) of the simulator." },
     { "dfn_set_state", py_set_state, METH_VARARGS, "Restore (t, y)." },
     { "dfn_run", py_run, METH_VARARGS, "Integrate a schedule of segments." },
+    { "dfn_step", py_step, METH_VARARGS, "One closed-loop step: (row, film before, termination)." },
     { "dfn_stats", py_stats, METH_VARARGS, "Cumulative solver statistics." },
     { NULL, NULL, 0, NULL },
 };

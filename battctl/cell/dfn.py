@@ -66,8 +66,11 @@ class DFNOptions:
     atol: float = 1e-6
     linear_solver: str = "auto"
     jacobian: str = "fd"
+    integrator: str = "ida"
 
     def __post_init__(self) -> None:
+        if self.integrator not in ("ida", "bdf"):
+            raise ValueError(f"integrator: expected 'ida' or 'bdf', got {self.integrator!r}")
         if self.jacobian not in ("analytic", "fd"):
             raise ValueError(f"jacobian: expected 'fd' or 'analytic', got {self.jacobian!r}")
         if self.linear_solver not in ("auto", "klu", "band"):
@@ -199,6 +202,9 @@ class DFN:
         return out
 
 
+_INTEGRATORS = {"ida": 0, "bdf": 1}
+
+
 def _limits(vmin=_NAN, vmax=_NAN, socmin=_NAN, socmax=_NAN, imin=_NAN) -> np.ndarray:
     return np.array([vmin, vmax, socmin, socmax, imin], dtype=np.float64)
 
@@ -215,7 +221,7 @@ class Simulator:
         self.model = model
         o = model.options
         code = 0 if model.linear_solver == "band" else (2 if o.jacobian == "analytic" else 1)
-        self._cap = _core.dfn_new(model._packed, model.mesh, o.rtol, o.atol, code)
+        self._cap = _core.dfn_new(model._packed, model.mesh, o.rtol, o.atol, code, _INTEGRATORS[o.integrator])
 
     # ---- state --------------------------------------------------------------------------------
     @property
@@ -280,19 +286,15 @@ class Simulator:
         vmax = c.v_max_V if v_max_V is None else as_float(v_max_V, "v_max_V")
         if kind == "voltage":
             vmin = vmax = _NAN
-        lim = _limits(vmin, vmax, _NAN if soc_min is None else as_float(soc_min, "soc_min"),
-                      _NAN if soc_max is None else as_float(soc_max, "soc_max"))
-        t0, y0 = _core.dfn_get_state(self._cap)
-        d0 = float(np.mean(y0[self.model.layout.delta]))
-        t1 = t0 + dt_s
+        smin = _NAN if soc_min is None else as_float(soc_min, "soc_min")
+        smax = _NAN if soc_max is None else as_float(soc_max, "soc_max")
         try:
-            out, _, term, _ = self._run_raw(np.array([t0, t1]), np.array([_MODES[kind]], float),
-                                            np.array([value]), np.array([t1]), lim, False)
+            row, d0, term = _core.dfn_step(self._cap, dt_s, _MODES[kind], value, vmin, vmax, smin, smax)
         except SolverError as exc:
-            out = exc.partial[0]
-            part = _step_result(out[-1], d0, "solver_error") if len(out) else None
+            rows, d0 = exc.partial
+            part = _step_result(rows[-1], d0, "solver_error") if len(rows) else None
             raise SolverError(str(exc), exc.t_reached, part) from None
-        return _step_result(out[-1], d0, None if term == 0 else TERMINATIONS[term])
+        return _step_result(row, d0, None if term == 0 else TERMINATIONS[term])
 
     def _run_raw(self, seg_t, seg_mode, seg_val, t_out, limits, want_y):
         return _core.dfn_run(self._cap, seg_t, seg_mode, seg_val, t_out, limits, want_y)

@@ -32,12 +32,17 @@ typedef struct bc_dfn_sim bc_dfn_sim;
  * difference-quotient Jacobian (jac_sparse.h), or KLU with the analytic Jacobian (jacobian.c). */
 enum { BC_DFN_LS_BAND = 0, BC_DFN_LS_KLU = 1, BC_DFN_LS_KLU_ANALYTIC = 2 };
 
+/* Integrators: SUNDIALS IDA, or battctl's own variable-step variable-order BDF (bdf.c). */
+enum { BC_DFN_INT_IDA = 0, BC_DFN_INT_BDF = 1 };
+
 int bc_dfn_sim_new(const bc_dfn_params *p, int nn, int ns, int np, int nr_n, int nr_p, double rtol, double atol,
-                   int linsol, bc_dfn_sim **out, bc_err *err);
+                   int linsol, int integrator, bc_dfn_sim **out, bc_err *err);
 void bc_dfn_sim_free(bc_dfn_sim *s);
 
 const bc_dfn_model *bc_dfn_sim_model(const bc_dfn_sim *s);
 double bc_dfn_sim_time(const bc_dfn_sim *s);
+/* Spatially averaged film thickness of the current state [m]. */
+double bc_dfn_sim_mean_delta(const bc_dfn_sim *s);
 /* Copy the state vector (length model->n) out / in.  Setting a state schedules a consistent IC. */
 void bc_dfn_sim_get_state(const bc_dfn_sim *s, double *y);
 void bc_dfn_sim_set_state(bc_dfn_sim *s, double t, const double *y);

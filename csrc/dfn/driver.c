@@ -19,31 +19,9 @@
 #include <sunlinsol/sunlinsol_klu.h>
 #endif
 
-#include "bc_sundials.h"
-#include "dfn_sim.h"
-#include "jac_sparse.h"
+#include "dfn_sim_impl.h"
 
-struct bc_dfn_sim {
-    bc_dfn_model m;
-    SUNContext ctx;
-    void *mem;
-    N_Vector yy, yp, id, atolv, ysave, ypsave;
-    double *scale;          /* bc_dfn_fd_scales: difference-quotient increment floor */
-    double *incfloor;       /* work: increment floor of the current Jacobian */
-    double rtol;
-    bc_dfn_csc csc;         /* KLU path: pattern and colouring */
-    int linsol;
-    int analytic;           /* KLU path: analytic (1) or coloured difference-quotient (0) Jacobian */
-    SUNMatrix A;
-    SUNLinearSolver LS;
-    double t;
-    int mode;
-    double value;
-    int need_ic;
-    double limits[BC_DFN_NLIM];
-    long stats[BC_DFN_NSTAT];  /* totals before the last IDAReInit */
-    bc_err sink;
-};
+
 
 static int dfn_res(double t, N_Vector yy, N_Vector yp, N_Vector rr, void *user)
 {
@@ -76,7 +54,7 @@ static int dfn_jac(double t, double cj, N_Vector yy, N_Vector yp, N_Vector rr, S
 }
 #endif
 
-static void limit_values(const bc_dfn_sim *s, const double *y, double *g)
+void bc_dfn_limit_values(const bc_dfn_sim *s, const double *y, double *g)
 {
     double V = bc_dfn_voltage(&s->m, y), soc = bc_dfn_soc(&s->m, y), I = y[bc_dfn_i_I(&s->m)];
     const double *L = s->limits;
@@ -90,14 +68,15 @@ static void limit_values(const bc_dfn_sim *s, const double *y, double *g)
 static int dfn_root(double t, N_Vector yy, N_Vector yp, double *g, void *user)
 {
     (void)t; (void)yp;
-    limit_values((const bc_dfn_sim *)user, N_VGetArrayPointer(yy), g);
+    bc_dfn_limit_values((const bc_dfn_sim *)user, N_VGetArrayPointer(yy), g);
     return 0;
 }
 
 void bc_dfn_sim_free(bc_dfn_sim *s)
 {
     if (s == NULL) return;
-    IDAFree(&s->mem);
+    bc_dfn_bdf_free(s->bdf);
+    if (s->mem) IDAFree(&s->mem);
     if (s->LS) SUNLinSolFree(s->LS);
     if (s->A) SUNMatDestroy(s->A);
     bc_dfn_csc_free(&s->csc);
@@ -114,13 +93,15 @@ void bc_dfn_sim_free(bc_dfn_sim *s)
 }
 
 int bc_dfn_sim_new(const bc_dfn_params *p, int nn, int ns, int np, int nr_n, int nr_p, double rtol, double atol,
-                   int linsol, bc_dfn_sim **out, bc_err *err)
+                   int linsol, int integrator, bc_dfn_sim **out, bc_err *err)
 {
     int analytic = linsol == BC_DFN_LS_KLU_ANALYTIC;
     if (analytic) linsol = BC_DFN_LS_KLU;
     int flag;
     *out = NULL;
     if (!(rtol > 0.0) || !(atol > 0.0)) return bc_fail(err, BC_EVALUE, "rtol and atol must be positive");
+    if (integrator != BC_DFN_INT_IDA && integrator != BC_DFN_INT_BDF)
+        return bc_fail(err, BC_EVALUE, "unknown integrator %d", integrator);
     bc_dfn_sim *s = (bc_dfn_sim *)calloc(1, sizeof *s);
     if (s == NULL) return bc_fail(err, BC_ENOMEM, "cannot allocate the DFN simulator");
     bc_err_clear(&s->sink);
@@ -155,6 +136,37 @@ int bc_dfn_sim_new(const bc_dfn_params *p, int nn, int ns, int np, int nr_n, int
     bc_dfn_rest_state(&s->m, 0.5, NULL, N_VGetArrayPointer(s->yy), N_VGetArrayPointer(s->yp));
     s->need_ic = 1;
 
+    s->integrator = integrator;
+    s->linsol = linsol;
+    s->analytic = analytic;
+    if (integrator == BC_DFN_INT_BDF) {
+        if (bc_dfn_csc_build(&s->m, &s->csc, err) != BC_OK) goto fail;
+        if (linsol == BC_DFN_LS_BAND) {
+            int64_t mu, ml;
+            bc_dfn_bandwidths(&s->m, &mu, &ml);
+            s->A = SUNBandMatrix(n, (sunindextype)mu, (sunindextype)ml, s->ctx);
+            s->LS = s->A ? SUNLinSol_Band(s->yy, s->A, s->ctx) : NULL;
+        } else {
+#ifdef BC_HAVE_KLU
+            s->A = SUNSparseMatrix(n, n, (sunindextype)s->csc.nnz, CSC_MAT, s->ctx);
+            if (s->A) {  /* the pattern is fixed: set it once */
+                memcpy(SUNSparseMatrix_IndexPointers(s->A), s->csc.colptr, ((size_t)n + 1) * sizeof(sunindextype));
+                memcpy(SUNSparseMatrix_IndexValues(s->A), s->csc.rowval, (size_t)s->csc.nnz * sizeof(sunindextype));
+            }
+            s->LS = s->A ? SUNLinSol_KLU(s->yy, s->A, s->ctx) : NULL;
+#else
+            bc_fail(err, BC_EVALUE, "this build of battctl has no KLU solver");
+            goto fail;
+#endif
+        }
+        if (s->A == NULL || s->LS == NULL || SUNLinSolInitialize(s->LS) != 0) {
+            bc_fail(err, BC_ENOMEM, "cannot allocate the linear solver");
+            goto fail;
+        }
+        if (bc_dfn_bdf_new(s, &s->bdf, err) != BC_OK) goto fail;
+        *out = s;
+        return BC_OK;
+    }
     s->mem = IDACreate(s->ctx);
     if (s->mem == NULL) {
         bc_fail(err, BC_ENOMEM, "IDACreate failed");
@@ -182,8 +194,6 @@ int bc_dfn_sim_new(const bc_dfn_params *p, int nn, int ns, int np, int nr_n, int
         goto fail;
     }
     IDASetNoInactiveRootWarn(s->mem);
-    s->linsol = linsol;
-    s->analytic = analytic;
     if (linsol == BC_DFN_LS_BAND) {
         s->A = SUNBandMatrix(n, (sunindextype)mu, (sunindextype)ml, s->ctx);
         s->LS = s->A ? SUNLinSol_Band(s->yy, s->A, s->ctx) : NULL;
@@ -223,6 +233,7 @@ fail:
 
 const bc_dfn_model *bc_dfn_sim_model(const bc_dfn_sim *s) { return &s->m; }
 double bc_dfn_sim_time(const bc_dfn_sim *s) { return s->t; }
+double bc_dfn_sim_mean_delta(const bc_dfn_sim *s) { return bc_dfn_mean_delta(&s->m, N_VGetArrayPointer(s->yy)); }
 
 void bc_dfn_sim_get_state(const bc_dfn_sim *s, double *y)
 {
@@ -249,6 +260,7 @@ static void ida_counters(const bc_dfn_sim *s, long *c)
 {
     long v;
     for (int k = 0; k < BC_DFN_NSTAT; ++k) c[k] = 0;
+    if (s->mem == NULL) return;  /* BDF path: bdf.c counts into s->stats directly */
     if (IDAGetNumSteps(s->mem, &v) == IDA_SUCCESS) c[0] += v;
     if (IDAGetNumResEvals(s->mem, &v) == IDA_SUCCESS) c[1] += v;
     if (IDAGetNumLinResEvals(s->mem, &v) == IDA_SUCCESS) c[1] += v;
@@ -276,9 +288,8 @@ static void take_stats(bc_dfn_sim *s)
         if (k != 5) s->stats[k] += c[k];
 }
 
-static void write_row(const bc_dfn_sim *s, double t, double *out, double *out_y, int64_t row)
+void bc_dfn_write_row(const bc_dfn_sim *s, double t, const double *y, double *out, double *out_y, int64_t row)
 {
-    const double *y = N_VGetArrayPointer(s->yy);
     double *o = out + row * BC_DFN_NOUT;
     o[BC_DFN_OUT_T] = t;
     o[BC_DFN_OUT_V] = bc_dfn_voltage(&s->m, y);
@@ -367,6 +378,8 @@ int bc_dfn_sim_run(bc_dfn_sim *s, int64_t nseg, const double *seg_t, const int *
                    int64_t nout, const double *t_out, const double *limits, double *out, double *out_y,
                    int64_t *nrow, int *term, bc_err *err)
 {
+    if (s->integrator == BC_DFN_INT_BDF)
+        return bc_dfn_bdf_run(s, nseg, seg_t, seg_mode, seg_val, nout, t_out, limits, out, out_y, nrow, term, err);
     int64_t row = 0, k_out = 0;
     int flag;
     double tret = s->t;
@@ -383,13 +396,13 @@ int bc_dfn_sim_run(bc_dfn_sim *s, int64_t nseg, const double *seg_t, const int *
         }
         /* a limit already crossed at the segment start ends the run here */
         double g[BC_DFN_NLIM];
-        limit_values(s, N_VGetArrayPointer(s->yy), g);
+        bc_dfn_limit_values(s, N_VGetArrayPointer(s->yy), g);
         for (int q = 0; q < BC_DFN_NLIM; ++q)
             if (g[q] < 0.0) {
                 *term = q + 1;
                 goto done;
             }
-        while (k_out < nout && t_out[k_out] <= s->t) write_row(s, t_out[k_out++], out, out_y, row++);
+        while (k_out < nout && t_out[k_out] <= s->t) bc_dfn_write_row(s, t_out[k_out++], N_VGetArrayPointer(s->yy), out, out_y, row++);
         if (tend <= s->t) continue;
         if ((flag = IDASetStopTime(s->mem, tend)) != IDA_SUCCESS) {
             bc_ida_fail(err, BC_EINTERNAL, "IDASetStopTime", flag, &s->sink);
@@ -418,14 +431,14 @@ int bc_dfn_sim_run(bc_dfn_sim *s, int64_t nseg, const double *seg_t, const int *
                 goto done;
             }
             s->t = tret;
-            while (k_out < nout && t_out[k_out] <= tret * (1 + 1e-15)) write_row(s, t_out[k_out++], out, out_y, row++);
+            while (k_out < nout && t_out[k_out] <= tret * (1 + 1e-15)) bc_dfn_write_row(s, t_out[k_out++], N_VGetArrayPointer(s->yy), out, out_y, row++);
             if (tret >= tend) break;
         }
         s->t = tend;
     }
 done:
     /* final row at the termination time (or the time reached) unless it is already the last row */
-    if (row == 0 || out[(row - 1) * BC_DFN_NOUT + BC_DFN_OUT_T] != s->t) write_row(s, s->t, out, out_y, row++);
+    if (row == 0 || out[(row - 1) * BC_DFN_NOUT + BC_DFN_OUT_T] != s->t) bc_dfn_write_row(s, s->t, N_VGetArrayPointer(s->yy), out, out_y, row++);
     *nrow = row;
     return err->status;
 }

@@ -1,0 +1,715 @@
+/*
+ * bdf.c -- battctl's own integrator for the DFN DAE F(t, y, y') = 0 (residual.c): variable-step,
+ * variable-order backward differentiation formulas (orders 1..BDF_KMAX) in Lagrange form, modified
+ * Newton with the coloured difference-quotient (or analytic) iteration matrix factorised by KLU
+ * (band LU where the build has no KLU), limits located on the step's interpolating polynomial.
+ *
+ * Why a second integrator beside IDA: the closed-loop work of the thesis changes the input every
+ * second, and IDA pays each change with IDAReInit + IDACalcIC + a fresh linear-solver analysis
+ * and restarts its step-size ramp; on a 1-Hz drive profile that is most of the time.  Here an
+ * input change costs one consistent-initialisation Newton solve, and everything else (history,
+ * factorisation, step size) is kept whenever the input is unchanged.  The method is textbook
+ * (Brenan, Campbell & Petzold, "Numerical Solution of Initial-Value Problems in DAEs", SIAM 1996,
+ * ch. 3; Hairer & Wanner, "Solving ODEs II", sec. III.5 and VI.1):
+ *
+ *   step t_n -> t_{n+1} = t_n + h at order k, nodes x_0 = t_{n+1}, x_j = t_{n+1-j} (j = 1..k):
+ *     y'_{n+1} = sum_j l_j'(x_0) y_{n+1-j}     (l_j: Lagrange basis of the k+1 nodes)
+ *     solve F(t_{n+1}, y, c0 y + sum_{j>=1} l_j'(x_0) y_{n+1-j}) = 0 for y,  c0 = l_0'(x_0),
+ *     by Newton with the matrix dF/dy + c0 dF/dy' (reused while c0 stays within a factor BDF_DCJ,
+ *     with IDA's correction scaling 2 / (1 + c0/c0_J); refreshed when the iteration stalls);
+ *   predictor: the polynomial through t_n .. t_{n-k} extrapolated to t_{n+1};
+ *   local error: E = C_k / (1 + C_k) * ||y - y_pred||, C_k the BDF error constants 1/2, 2/9, 3/22,
+ *     12/125, 10/137 (Milne's device with equal-step constants), in IDA's weighted RMS norm over
+ *     the differential components only (the algebraic ones are functions of them: index 1);
+ *   step size: doubled when the error allows 2 h (up to 10x at order 1), cut by 0.5..0.9 when it
+ *     asks for less, kept otherwise (so the factorisation survives); order: lowered when the order k-1 estimate is
+ *     smaller, raised after k+1 steps at order k when the order k-1 estimate is at least twice
+ *     the order k one (the solution is smooth enough to pay for the higher order).
+ *
+ * Input changes (a new segment value or mode, a restored state): consistent algebraic variables
+ * and y' come from one implicit-Euler step of h_ic = BDF_HIC from the previous state (the
+ * algebraic components are taken from it, the differential ones kept; (y_ic - y)/h_ic is y'), with
+ * continuation of the input in 8, then 64 sub-steps when Newton fails (as the IDA driver).  The
+ * first step uses the Taylor predictor y + h y' (error constant 1/2) and order 1.  An error test
+ * or Newton iteration that keeps failing as h shrinks re-solves the algebraic variables the same
+ * way and restarts the history.
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <sunlinsol/sunlinsol_band.h>
+#include <sunmatrix/sunmatrix_band.h>
+#include <sunmatrix/sunmatrix_sparse.h>
+#ifdef BC_HAVE_KLU
+#include <sunlinsol/sunlinsol_klu.h>
+#endif
+
+#include "dfn_sim_impl.h"
+
+/* Tuning (measured on PETLION's case, a 1C discharge and the 1-Hz drive profile of the benchmarks;
+ * benchmarks/README.md gives the numbers): */
+#define BDF_KMAX 2       /* highest order: 5 took more steps than 3 on all three cases */
+#define BDF_NH (5 + 2)   /* history kept (room for orders up to 5) */
+#define BDF_EPCON 0.1    /* Newton tolerance in error-test units (IDA: 0.33; 0.1 halved the voltage error
+                          * for the same time: the RMS norm lets one algebraic component lag) */
+#define BDF_DCJ 4.1      /* the matrix is refreshed when c0 moves by more than this factor */
+#define BDF_GROW1 10.0   /* largest step growth at order 1 (BDF1 has no ratio limit; 2 above) */
+#ifndef BDF_HIC
+#define BDF_HIC 1e-3     /* consistent-initialisation step [s]: 1e-6 made the matrix so ill-conditioned
+                          * that KLU refactored from scratch every time (-20 % on the drive profile) */
+#endif
+#ifndef BDF_H0FAC
+#define BDF_H0FAC 2.0    /* first step after a reset: BDF_H0FAC / ||y'|| (0.5: 12 % slower, 8: error-test
+                          * failures) */
+#endif
+#define BDF_MAXSTEPS 500000
+
+static const double bdf_C[6] = { 0.0, 0.5, 2.0 / 9.0, 3.0 / 22.0, 12.0 / 125.0, 10.0 / 137.0 };
+
+/* A factorised iteration matrix dF/dy + cjJ dF/dy' and its Newton rate memory. */
+typedef struct bdf_lin {
+    SUNMatrix A;
+    SUNLinearSolver LS;
+    int own;               /* created here (else the simulator's) */
+    double cjJ;            /* c0 of the factorised matrix (0: none) */
+    double ss;             /* Newton rate memory (IDA's ss) */
+} bdf_lin;
+
+struct bc_dfn_bdf {
+    int64_t n;
+    double *hist[BDF_NH];  /* accepted states, hist[0] the newest, at times th[] */
+    double th[BDF_NH];
+    int nh;                /* valid history points */
+    int k;                 /* order of the next step */
+    int klast;             /* order of the last accepted step */
+    int kmax;              /* highest order used */
+    double h0fac;          /* first step after a reset: h0fac / ||y'|| */
+    double hic;            /* consistent-initialisation step [s] */
+    double grow1;          /* largest step growth at order 1 */
+    double epcon;          /* Newton tolerance in units of the error test */
+    double dcj;            /* the matrix is refreshed when c0 moves by more than this factor */
+    int nsame;             /* accepted steps since the order last changed */
+    double h;              /* next step size [s] */
+    N_Vector vdel, vres;   /* Newton correction and right-hand side (their data are del, res) */
+    double *del, *res;
+    double *yp0, *y, *yp, *ypred, *hsum, *ewt, *mask, *ones, *w1, *w2, *w3, *jval, *ytmp;
+    int64_t ndiff;
+    bdf_lin lin[2];        /* iteration matrices: [0] the steps', [1] the consistent initialisation's */
+    double g_prev[BC_DFN_NLIM];
+};
+
+void bc_dfn_bdf_free(bc_dfn_bdf *b)
+{
+    if (b == NULL) return;
+    for (int j = 0; j < BDF_NH; ++j) free(b->hist[j]);
+    for (int j = 0; j < 2; ++j)
+        if (b->lin[j].own) {
+            if (b->lin[j].LS) SUNLinSolFree(b->lin[j].LS);
+            if (b->lin[j].A) SUNMatDestroy(b->lin[j].A);
+        }
+    if (b->vdel) N_VDestroy(b->vdel);
+    if (b->vres) N_VDestroy(b->vres);
+    double *arr[] = { b->yp0, b->y, b->yp, b->ypred, b->hsum, b->ewt, b->mask, b->ones, b->w1, b->w2, b->w3, b->jval,
+                      b->ytmp };
+    for (size_t j = 0; j < sizeof arr / sizeof arr[0]; ++j) free(arr[j]);
+    free(b);
+}
+
+int bc_dfn_bdf_new(const bc_dfn_sim *s, bc_dfn_bdf **out, bc_err *err)
+{
+    *out = NULL;
+    bc_dfn_bdf *b = (bc_dfn_bdf *)calloc(1, sizeof *b);
+    if (b == NULL) return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF work space");
+    const int64_t n = s->m.n;
+    const size_t sz = (size_t)n * sizeof(double);
+    b->n = n;
+    int ok = 1;
+    for (int j = 0; j < BDF_NH; ++j) ok &= (b->hist[j] = (double *)malloc(sz)) != NULL;
+    double **arr[] = { &b->yp0, &b->y, &b->yp, &b->ypred, &b->hsum, &b->ewt, &b->mask, &b->ones, &b->w1, &b->w2, &b->w3,
+                       &b->ytmp };
+    for (size_t j = 0; j < sizeof arr / sizeof arr[0]; ++j) ok &= (*arr[j] = (double *)malloc(sz)) != NULL;
+    b->jval = (double *)malloc((size_t)(s->csc.nnz > 0 ? s->csc.nnz : 1) * sizeof(double));
+    b->vdel = N_VNew_Serial((sunindextype)n, s->ctx);
+    b->vres = N_VNew_Serial((sunindextype)n, s->ctx);
+    if (!ok || b->jval == NULL || b->vdel == NULL || b->vres == NULL) {
+        bc_dfn_bdf_free(b);
+        return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF work space");
+    }
+    b->lin[0].A = s->A;
+    b->lin[0].LS = s->LS;
+    bdf_lin *ic = &b->lin[1];
+    ic->own = 1;
+    if (s->linsol == BC_DFN_LS_BAND) {
+        int64_t mu, ml;
+        bc_dfn_bandwidths(&s->m, &mu, &ml);
+        ic->A = SUNBandMatrix((sunindextype)n, (sunindextype)mu, (sunindextype)ml, s->ctx);
+        ic->LS = ic->A ? SUNLinSol_Band(b->vdel, ic->A, s->ctx) : NULL;
+    } else {
+#ifdef BC_HAVE_KLU
+        ic->A = SUNSparseMatrix((sunindextype)n, (sunindextype)n, (sunindextype)s->csc.nnz, CSC_MAT, s->ctx);
+        if (ic->A) {
+            memcpy(SUNSparseMatrix_IndexPointers(ic->A), s->csc.colptr, ((size_t)n + 1) * sizeof(sunindextype));
+            memcpy(SUNSparseMatrix_IndexValues(ic->A), s->csc.rowval, (size_t)s->csc.nnz * sizeof(sunindextype));
+        }
+        ic->LS = ic->A ? SUNLinSol_KLU(b->vdel, ic->A, s->ctx) : NULL;
+#endif
+    }
+    if (ic->A == NULL || ic->LS == NULL || SUNLinSolInitialize(ic->LS) != 0) {
+        bc_dfn_bdf_free(b);
+        return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF linear solver");
+    }
+    b->del = N_VGetArrayPointer(b->vdel);
+    b->res = N_VGetArrayPointer(b->vres);
+    bc_dfn_diff_id(&s->m, b->mask);
+    b->kmax = BDF_KMAX;
+    b->dcj = BDF_DCJ;
+    b->epcon = BDF_EPCON;
+    b->grow1 = BDF_GROW1;
+    b->hic = BDF_HIC;
+    b->h0fac = BDF_H0FAC;
+    *out = b;
+    return BC_OK;
+}
+
+/* ---------------------------------------------------------------- small helpers */
+
+static double wrms(const double *v, const double *w, const double *mask, int64_t n, int64_t count)
+{
+    double s = 0.0;
+    if (mask == NULL) {
+        for (int64_t i = 0; i < n; ++i) {
+            double q = v[i] * w[i];
+            s += q * q;
+        }
+    } else {
+        for (int64_t i = 0; i < n; ++i) {
+            double q = v[i] * w[i] * mask[i];
+            s += q * q;
+        }
+    }
+    return sqrt(s / (double)(count > 0 ? count : 1));
+}
+
+static double wrms_diff2(const double *a, const double *c, const double *w, const double *mask, int64_t n,
+                         int64_t count)
+{
+    double s = 0.0;
+    for (int64_t i = 0; i < n; ++i) {
+        double q = (a[i] - c[i]) * w[i] * mask[i];
+        s += q * q;
+    }
+    return sqrt(s / (double)(count > 0 ? count : 1));
+}
+
+static void set_ewt(const bc_dfn_sim *s, bc_dfn_bdf *b, const double *y)
+{
+    const double *av = N_VGetArrayPointer(s->atolv);
+    for (int64_t i = 0; i < b->n; ++i) b->ewt[i] = 1.0 / (s->rtol * fabs(y[i]) + av[i]);
+}
+
+/* Lagrange weights at x of the nodes z[0..m-1]. */
+static void lagrange(const double *z, int m, double x, double *w)
+{
+    for (int j = 0; j < m; ++j) {
+        double v = 1.0;
+        for (int i = 0; i < m; ++i)
+            if (i != j) v *= (x - z[i]) / (z[j] - z[i]);
+        w[j] = v;
+    }
+}
+
+/* Derivative weights at x[0] of the Lagrange basis of the nodes x[0..m-1]. */
+static void lagrange_d0(const double *x, int m, double *d)
+{
+    double d0 = 0.0;
+    for (int i = 1; i < m; ++i) d0 += 1.0 / (x[0] - x[i]);
+    d[0] = d0;
+    for (int j = 1; j < m; ++j) {
+        double num = 1.0, den = 1.0;
+        for (int i = 1; i < m; ++i)
+            if (i != j) num *= x[0] - x[i];
+        for (int i = 0; i < m; ++i)
+            if (i != j) den *= x[j] - x[i];
+        d[j] = num / den;
+    }
+}
+
+/* out = polynomial through hist[0..m-1] evaluated at t. */
+static void interp(const bc_dfn_bdf *b, int m, double t, double *out)
+{
+    double w[BDF_NH];
+    lagrange(b->th, m, t, w);
+    for (int64_t i = 0; i < b->n; ++i) {
+        double v = 0.0;
+        for (int j = 0; j < m; ++j) v += w[j] * b->hist[j][i];
+        out[i] = v;
+    }
+}
+
+/* ---------------------------------------------------------------- Newton */
+
+/* Iteration matrix dF/dy + c0 dF/dy' at (y, yp), factorised.  0 ok, 1 residual failure, -1 solver error. */
+static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const double *y, const double *yp)
+{
+    const bc_dfn_model *m = &s->m;
+    s->stats[2] += 1;
+    int rc;
+    double *val = s->linsol == BC_DFN_LS_KLU ? SUNSparseMatrix_Data(L->A) : b->jval;
+    if (s->analytic) {
+        rc = bc_dfn_jac_analytic(m, &s->csc, s->mode, s->value, c0, y, val) == 0 ? 0 : -1;
+    } else {
+        rc = bc_dfn_residual(m, y, yp, s->mode, s->value, b->ytmp);
+        s->stats[1] += 1 + s->csc.ncolor;
+        if (rc != 0) return 1;
+        const double *av = N_VGetArrayPointer(s->atolv);
+        const double sq = 1.4901161193847656e-08;
+        for (int64_t k = 0; k < m->n; ++k) s->incfloor[k] = fmax(s->rtol * fabs(y[k]) + av[k], sq * s->scale[k]);
+        rc = bc_dfn_jac_fd(m, &s->csc, s->mode, s->value, c0, y, yp, b->ytmp, s->incfloor, b->w1, b->w2, b->w3, val);
+        if (rc != 0) return 1;
+    }
+    if (rc != 0) return -1;
+    if (s->linsol == BC_DFN_LS_BAND) {
+        SUNMatZero(L->A);
+        for (int64_t j = 0; j < s->csc.n; ++j) {
+            double *col = SUNBandMatrix_Column(L->A, (sunindextype)j);
+            for (sunindextype q = s->csc.colptr[j]; q < s->csc.colptr[j + 1]; ++q)
+                SM_COLUMN_ELEMENT_B(col, s->csc.rowval[q], (sunindextype)j) += val[q];
+        }
+    }
+    if (SUNLinSolSetup(L->LS, L->A) != 0) {
+        L->cjJ = 0.0;
+        return 1;  /* singular: the caller cuts the step */
+    }
+    L->cjJ = c0;
+    L->ss = 20.0;
+    return 0;
+}
+
+/*
+ * Solve F(t, y, c0 y + hsum) = 0 in place from y.  0 converged (yp set), 1 not converged or
+ * residual failure (recoverable), -1 linear-solver error.
+ */
+static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const double *hsum, double *y, double *yp,
+                  int maxit, int strict)
+{
+    const int64_t n = b->n;
+    double oldnrm = 0.0;
+    const double scale = (L->cjJ != c0) ? 2.0 / (1.0 + c0 / L->cjJ) : 1.0;
+    /* the rate remembered from the last solve speaks for this matrix only while c0 is close */
+    if (fabs(c0 / L->cjJ - 1.0) > 0.3 && L->ss < 1.0) L->ss = 1.0;
+    for (int it = 0; it < maxit; ++it) {
+        for (int64_t i = 0; i < n; ++i) yp[i] = c0 * y[i] + hsum[i];
+        s->stats[1] += 1;
+        if (bc_dfn_residual(&s->m, y, yp, s->mode, s->value, b->res) != 0) return 1;
+        for (int64_t i = 0; i < n; ++i) {
+            if (!isfinite(b->res[i])) return 1;
+            b->res[i] = -b->res[i];
+        }
+        if (SUNLinSolSolve(L->LS, L->A, b->vdel, b->vres, 0.0) != 0) return 1;
+        if (scale != 1.0)
+            for (int64_t i = 0; i < n; ++i) b->del[i] *= scale;
+        for (int64_t i = 0; i < n; ++i) y[i] += b->del[i];
+        s->stats[3] += 1;
+        double dn = wrms(b->del, b->ewt, NULL, n, n);
+        if (!isfinite(dn)) return 1;
+        if (it == 0) {
+            oldnrm = dn;
+            if (dn <= 1e-4 * b->epcon) goto converged;
+        } else {
+            double rate = pow(dn / oldnrm, 1.0 / it);
+            if (rate > 0.9) return 1;
+            L->ss = rate / (1.0 - rate);
+        }
+        /* strict (initialisation): the last correction itself must be small too; a rate measured
+         * on the first two corrections of a far start says little */
+        if (L->ss * dn <= b->epcon && (!strict || dn <= b->epcon)) goto converged;
+    }
+    return 1;
+converged:
+    for (int64_t i = 0; i < n; ++i) yp[i] = c0 * y[i] + hsum[i];
+    return 0;
+}
+
+/* ---------------------------------------------------------------- consistent initialisation */
+
+/* One implicit-Euler step of BDF_HIC from s->yy under the current input; on success s->yy holds
+ * the consistent state (differential components unchanged) and b->yp0 its derivative. */
+static int ic_solve(bc_dfn_sim *s, bc_dfn_bdf *b)
+{
+    const int64_t n = b->n;
+    double *y0 = N_VGetArrayPointer(s->yy);
+    const double c0 = 1.0 / b->hic;
+    set_ewt(s, b, y0);
+    for (int64_t i = 0; i < n; ++i) b->hsum[i] = -c0 * y0[i] * b->mask[i];
+    memcpy(b->y, y0, (size_t)n * sizeof(double));
+    /* its own matrix, so that the steps' factorisation survives the input change (reusing the
+     * last initialisation's matrix cost more Newton iterations than it saved) */
+    bdf_lin *L = &b->lin[1];
+    int rc = 1;
+    for (int attempt = 0; attempt < 4 && rc == 1; ++attempt) {
+        for (int64_t i = 0; i < n; ++i) b->yp[i] = c0 * b->y[i] + b->hsum[i];
+        int st = setup_matrix(s, b, L, c0, b->y, b->yp);
+        if (st < 0) return -1;
+        if (st > 0) return 1;
+        rc = newton(s, b, L, c0, b->hsum, b->y, b->yp, 8, 1);
+        if (rc < 0) return -1;
+    }
+    if (rc != 0) {
+        s->stats[6] += 1;
+        return 1;
+    }
+    for (int64_t i = 0; i < n; ++i) {
+        if (!isfinite(b->y[i])) return 1;
+        b->yp0[i] = b->mask[i] != 0.0 ? b->yp[i] : 0.0;
+        if (b->mask[i] == 0.0) y0[i] = b->y[i];
+    }
+    return 0;
+}
+
+static double input_value(const bc_dfn_sim *s, const double *y, int mode)
+{
+    double I = y[bc_dfn_i_I(&s->m)], V = bc_dfn_voltage(&s->m, y);
+    return mode == BC_DFN_VOLTAGE ? V : (mode == BC_DFN_POWER ? V * I : I);
+}
+
+/* Restart the history at s->t under (s->mode, s->value). */
+static int reset(bc_dfn_sim *s, bc_dfn_bdf *b, double tnext, bc_err *err)
+{
+    s->stats[5] += 1;
+    double target = s->value;
+    double *y = N_VGetArrayPointer(s->yy), *y_in = N_VGetArrayPointer(s->ysave);
+    memcpy(y_in, y, (size_t)b->n * sizeof(double));
+    int st = ic_solve(s, b);
+    for (int nsub = 8; st == 1 && nsub <= 64; nsub *= 8) {
+        /* continuation from the value the old state delivers (its algebraic part is consistent
+         * with the previous input unless this is the first start) */
+        memcpy(y, y_in, (size_t)b->n * sizeof(double));
+        double from = input_value(s, y, s->mode);
+        if (!isfinite(from)) from = 0.0;
+        st = 0;
+        for (int k = 1; k <= nsub && st == 0; ++k) {
+            s->value = from + (target - from) * (double)k / nsub;
+            st = ic_solve(s, b);
+        }
+        s->value = target;
+    }
+    if (st != 0) {
+        memcpy(y, y_in, (size_t)b->n * sizeof(double));
+        bc_fail(err, BC_ESOLVER, "consistent initial conditions: Newton failed under the new input at t = %g s "
+                "(input not reachable?)", s->t);
+        err->t_reached = s->t;
+        return err->status;
+    }
+    memcpy(b->hist[0], y, (size_t)b->n * sizeof(double));
+    b->th[0] = s->t;
+    b->nh = 1;
+    b->k = 1;
+    b->klast = 1;
+    b->nsame = 0;
+    set_ewt(s, b, y);
+    double ypn = wrms(b->yp0, b->ewt, b->mask, b->n, b->ndiff);
+    double span = tnext - s->t;
+    double h0 = ypn > 0.0 ? b->h0fac / ypn : span;
+    b->h = fmax(fmin(h0, span), 1e-9 * fmax(1.0, span));
+    bc_dfn_limit_values(s, y, b->g_prev);
+    s->need_ic = 0;
+    return BC_OK;
+}
+
+/* ---------------------------------------------------------------- one step */
+
+/*
+ * An error or a Newton failure that does not go away with h says the last accepted state is not
+ * consistent enough (the RMS norms let one algebraic component through): re-solve the algebraic
+ * variables at t_n and restart the history there (counted as a restart).
+ */
+static void reconsist(bc_dfn_sim *s, bc_dfn_bdf *b)
+{
+    double hkeep = b->h;
+    double *y = N_VGetArrayPointer(s->yy);
+    memcpy(y, b->hist[0], (size_t)b->n * sizeof(double));
+    if (ic_solve(s, b) == 0) {
+        memcpy(b->hist[0], y, (size_t)b->n * sizeof(double));
+        b->nh = 1;
+        b->k = b->klast = 1;
+        b->nsame = 0;
+        b->h = hkeep;
+        s->stats[5] += 1;
+    }
+}
+
+/*
+ * Advance from th[0] by at most b->h, not beyond tend.  On success the new state is hist[0] (the
+ * history shifted) and *err_est its error estimate.  0 ok, BC_ESOLVER (err set) on failure.
+ */
+static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
+{
+    const int64_t n = b->n;
+    int nef = 0, ncf = 0;
+    for (;;) {
+        const double tn = b->th[0];
+        double h = b->h;
+        /* land on the segment end in equal pieces of at most ~h (no sliver step at the end) */
+        if (tn + h >= tend || tend - (tn + h) < 0.1 * h) {
+            h = tend - tn;
+        } else {
+            double pieces = ceil((tend - tn) / h - 0.1);
+            if (pieces <= 4.0) h = (tend - tn) / pieces;
+        }
+        const double hmin = 1e-12 * fmax(1.0, fabs(tn));
+        if (!(h > hmin)) {
+            bc_fail(err, BC_ESOLVER, "step size %g s below the minimum at t = %g s (%d error-test and %d Newton "
+                    "failures in this step)", h, tn, nef, ncf);
+            err->t_reached = tn;
+            return err->status;
+        }
+        const double t1 = tn + h;
+        int k = b->k < b->nh ? b->k : b->nh;  /* order k needs k history points */
+        double x[BDF_NH + 1], d[BDF_NH + 1];
+        x[0] = t1;
+        for (int j = 1; j <= k; ++j) x[j] = b->th[j - 1];
+        lagrange_d0(x, k + 1, d);
+        const double c0 = d[0];
+        for (int64_t i = 0; i < n; ++i) {
+            double v = 0.0;
+            for (int j = 1; j <= k; ++j) v += d[j] * b->hist[j - 1][i];
+            b->hsum[i] = v;
+        }
+        double kappa;
+        int taylor = b->nh < k + 1;
+        if (!taylor) {
+            interp(b, k + 1, t1, b->ypred);
+            kappa = bdf_C[k] / (1.0 + bdf_C[k]);
+        } else {  /* first step after a reset: Taylor predictor */
+            for (int64_t i = 0; i < n; ++i) b->ypred[i] = b->hist[0][i] + h * b->yp0[i];
+            kappa = 0.5;
+        }
+        set_ewt(s, b, b->hist[0]);
+        memcpy(b->y, b->ypred, (size_t)n * sizeof(double));
+        int fresh = 0;
+        bdf_lin *L = &b->lin[0];
+        if (L->cjJ == 0.0 || c0 / L->cjJ > b->dcj || L->cjJ / c0 > b->dcj) {
+            for (int64_t i = 0; i < n; ++i) b->yp[i] = c0 * b->y[i] + b->hsum[i];
+            int st = setup_matrix(s, b, L, c0, b->y, b->yp);
+            if (st < 0) goto linfail;
+            fresh = st == 0;
+            if (st > 0) goto newton_failed;
+        }
+        /* after repeated failures allow a longer (full-Newton) iteration: strongly nonlinear
+         * states (a depleted electrolyte at a high current) converge, but slowly */
+        const int maxit = ncf >= 2 ? 10 : 4;
+        int rc = newton(s, b, L, c0, b->hsum, b->y, b->yp, maxit, 0);
+        if (rc < 0) goto linfail;
+        if (rc > 0 && !fresh) {
+            memcpy(b->y, b->ypred, (size_t)n * sizeof(double));
+            for (int64_t i = 0; i < n; ++i) b->yp[i] = c0 * b->y[i] + b->hsum[i];
+            int st = setup_matrix(s, b, L, c0, b->y, b->yp);
+            if (st < 0) goto linfail;
+            rc = st > 0 ? 1 : newton(s, b, L, c0, b->hsum, b->y, b->yp, maxit, 0);
+            if (rc < 0) goto linfail;
+        }
+        if (rc > 0) {
+        newton_failed:
+            s->stats[6] += 1;
+            ++ncf;
+            b->h = 0.25 * h;
+            if (ncf >= 3) b->k = 1;
+            if (ncf == 4) reconsist(s, b);
+            continue;
+        }
+        /* all components once the predictor is a polynomial (as IDA); the Taylor predictor of the
+         * first step after a reset has no derivative for the algebraic ones */
+        double E = taylor ? kappa * wrms_diff2(b->y, b->ypred, b->ewt, b->mask, n, b->ndiff)
+                          : kappa * wrms_diff2(b->y, b->ypred, b->ewt, b->ones, n, n);
+        if (!(E <= 1.0)) {
+            s->stats[4] += 1;
+            ++nef;
+            double r = isfinite(E) ? 0.9 * pow(E, -1.0 / (k + 1)) : 0.25;
+            b->h = h * fmin(0.9, fmax(0.2, r));
+            if (nef >= 3) {
+                b->k = 1;
+                b->h = fmin(b->h, 0.25 * h);
+            }
+            if (nef == 4) reconsist(s, b);
+            continue;
+        }
+        /* accepted: order and step size for the next step */
+        s->stats[0] += 1;
+        int knew = k;
+        double Ek = E;
+        if (b->nh >= k + 1 && b->nsame >= k) {
+            double Ekm1 = INFINITY;
+            if (k >= 2) {
+                interp(b, k, t1, b->ytmp);
+                Ekm1 = bdf_C[k - 1] * wrms_diff2(b->y, b->ytmp, b->ewt, b->ones, n, n);
+            }
+            if (k >= 2 && Ekm1 <= Ek) {
+                knew = k - 1;
+                Ek = Ekm1;
+            } else if (k < b->kmax && b->nh >= k + 2 && (k == 1 || Ekm1 >= 2.0 * Ek)) {
+                knew = k + 1;
+            }
+        }
+        double hnew = h;
+        double r = pow(2.0 * Ek + 1e-4, -1.0 / (knew + 1));
+        if (knew == k || knew < k) {
+            /* order 1 has no step-ratio stability limit: after a reset the size may grow by 10x a
+             * step (the ramp from the first, derivative-sized step is otherwise ~6 doublings) */
+            const double grow = knew == 1 ? b->grow1 : 2.0;
+            if (r >= 2.0) hnew = fmin(r, grow) * h;
+            else if (r <= 1.0) hnew = h * fmax(0.5, fmin(0.9, r));
+        }
+        b->nsame = knew == k ? b->nsame + 1 : 0;
+        b->k = knew;
+        b->klast = k;
+        /* a step shortened to end its segment says nothing against the size planned before */
+        b->h = (h < b->h && hnew >= h) ? fmax(b->h, hnew) : hnew;
+        double *last = b->hist[BDF_NH - 1];
+        memmove(b->hist + 1, b->hist, (BDF_NH - 1) * sizeof b->hist[0]);
+        memmove(b->th + 1, b->th, (BDF_NH - 1) * sizeof b->th[0]);
+        b->hist[0] = last;
+        memcpy(last, b->y, (size_t)n * sizeof(double));
+        b->th[0] = t1;
+        if (b->nh < BDF_NH) ++b->nh;
+        return BC_OK;
+    }
+linfail:
+    bc_fail(err, BC_EINTERNAL, "BDF: linear solver failure at t = %g s", b->th[0]);
+    err->t_reached = b->th[0];
+    return err->status;
+}
+
+/* ---------------------------------------------------------------- limits */
+
+/* First crossing of a limit inside (th[1], th[0]]: time and limit index; -1 when none. */
+static int find_root(bc_dfn_sim *s, bc_dfn_bdf *b, double *troot)
+{
+    double g1[BC_DFN_NLIM], g0[BC_DFN_NLIM];
+    bc_dfn_limit_values(s, b->hist[0], g1);
+    int hit = 0;
+    for (int q = 0; q < BC_DFN_NLIM; ++q) hit |= b->g_prev[q] > 0.0 && g1[q] <= 0.0;
+    if (!hit) {
+        memcpy(b->g_prev, g1, sizeof g1);
+        return -1;
+    }
+    const int m = b->klast + 1 < b->nh ? b->klast + 1 : b->nh;  /* interpolating polynomial of the step */
+    double tlo = b->th[1], thi = b->th[0];
+    memcpy(g0, b->g_prev, sizeof g0);
+    const double ttol = 1e-10 * (fabs(thi) + (thi - tlo));
+    /* secant steps (kept 5 % inside the bracket) alternating with bisections */
+    for (int it = 0; it < 120 && thi - tlo > ttol; ++it) {
+        double tm = 0.5 * (tlo + thi);
+        if (it % 2 == 0) {
+            int qs = -1;
+            double best = 0.0;
+            for (int q = 0; q < BC_DFN_NLIM; ++q)
+                if (g0[q] > 0.0 && g1[q] <= 0.0) {
+                    double f = -g1[q] / (g0[q] - g1[q]);
+                    if (qs < 0 || f > best) { qs = q; best = f; }
+                }
+            if (qs >= 0) {
+                double a = g0[qs], c = g1[qs];
+                tm = thi - c * (thi - tlo) / (c - a);
+                double lo = tlo + 0.05 * (thi - tlo), hi = thi - 0.05 * (thi - tlo);
+                if (!(tm > lo)) tm = lo;
+                if (!(tm < hi)) tm = hi;
+            }
+        }
+        interp(b, m, tm, b->ytmp);
+        double gm[BC_DFN_NLIM];
+        bc_dfn_limit_values(s, b->ytmp, gm);
+        int crossed = 0;
+        for (int q = 0; q < BC_DFN_NLIM; ++q) crossed |= g0[q] > 0.0 && gm[q] <= 0.0;
+        if (crossed) {
+            thi = tm;
+            memcpy(g1, gm, sizeof gm);
+        } else {
+            tlo = tm;
+            memcpy(g0, gm, sizeof gm);
+        }
+    }
+    int first = -1;
+    for (int q = 0; q < BC_DFN_NLIM && first < 0; ++q)
+        if (b->g_prev[q] > 0.0 && g1[q] <= 0.0) first = q;
+    if (first < 0)
+        for (int q = 0; q < BC_DFN_NLIM && first < 0; ++q)
+            if (g1[q] <= 0.0) first = q;
+    *troot = thi;
+    return first;
+}
+
+/* ---------------------------------------------------------------- the run */
+
+int bc_dfn_bdf_run(bc_dfn_sim *s, int64_t nseg, const double *seg_t, const int *seg_mode, const double *seg_val,
+                   int64_t nout, const double *t_out, const double *limits, double *out, double *out_y,
+                   int64_t *nrow, int *term, bc_err *err)
+{
+    bc_dfn_bdf *b = s->bdf;
+    int64_t row = 0, k_out = 0;
+    double *y = N_VGetArrayPointer(s->yy);
+    *nrow = 0;
+    *term = BC_DFN_END;
+    for (int q = 0; q < BC_DFN_NLIM; ++q) s->limits[q] = limits[q];
+    if (seg_t[0] != s->t) s->need_ic = 1;
+    s->t = seg_t[0];
+    if (!s->need_ic) {
+        /* limits may have changed since the last run: start their crossing test afresh */
+        bc_dfn_limit_values(s, y, b->g_prev);
+    }
+    for (int64_t kseg = 0; kseg < nseg; ++kseg) {
+        double tend = seg_t[kseg + 1];
+        if (s->need_ic || seg_mode[kseg] != s->mode || seg_val[kseg] != s->value) {
+            s->mode = seg_mode[kseg];
+            s->value = seg_val[kseg];
+            if (reset(s, b, tend, err) != BC_OK) goto done;
+        }
+        for (int q = 0; q < BC_DFN_NLIM; ++q)
+            if (b->g_prev[q] < 0.0) {
+                *term = q + 1;
+                s->need_ic = 1;
+                goto done;
+            }
+        while (k_out < nout && t_out[k_out] <= s->t) bc_dfn_write_row(s, t_out[k_out++], y, out, out_y, row++);
+        long nst = 0;
+        while (s->t < tend) {
+            if (++nst > BDF_MAXSTEPS) {
+                bc_fail(err, BC_ESOLVER, "BDF: more than %d steps in one segment (t = %g s)", BDF_MAXSTEPS, s->t);
+                err->t_reached = s->t;
+                s->need_ic = 1;
+                goto done;
+            }
+            if (step(s, b, tend, err) != BC_OK) {
+                s->need_ic = 1;
+                goto done;
+            }
+            double troot;
+            int q = find_root(s, b, &troot);
+            double tstop = q >= 0 ? troot : b->th[0];
+            const int m = b->klast + 1 < b->nh ? b->klast + 1 : b->nh;
+            while (k_out < nout && t_out[k_out] <= tstop * (1 + 1e-15)) {
+                double tq = t_out[k_out++];
+                if (tq >= b->th[0]) {
+                    bc_dfn_write_row(s, tq, b->hist[0], out, out_y, row++);
+                } else {
+                    interp(b, m, tq, b->ytmp);
+                    bc_dfn_write_row(s, tq, b->ytmp, out, out_y, row++);
+                }
+            }
+            if (q >= 0) {
+                interp(b, m, troot, y);
+                s->t = troot;
+                *term = q + 1;
+                s->need_ic = 1;
+                goto done;
+            }
+            memcpy(y, b->hist[0], (size_t)b->n * sizeof(double));
+            s->t = b->th[0];
+        }
+        s->t = tend;
+    }
+done:
+    if (row == 0 || out[(row - 1) * BC_DFN_NOUT + BC_DFN_OUT_T] != s->t) bc_dfn_write_row(s, s->t, y, out, out_y, row++);
+    *nrow = row;
+    return err->status;
+}
