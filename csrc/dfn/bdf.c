@@ -49,7 +49,7 @@
 
 /* Tuning (measured on PETLION's case, a 1C discharge and the 1-Hz drive profile of the benchmarks;
  * benchmarks/README.md gives the numbers): */
-#define BDF_KMAX 2       /* highest order: 5 took more steps than 3 on all three cases */
+#define BDF_KMAX 3       /* highest order: 5 took more steps than 3 on all three cases */
 #define BDF_NH (5 + 2)   /* history kept (room for orders up to 5) */
 #define BDF_EPCON 0.1    /* Newton tolerance in error-test units (IDA: 0.33; 0.1 halved the voltage error
                           * for the same time: the RMS norm lets one algebraic component lag) */
@@ -95,7 +95,8 @@ struct bc_dfn_bdf {
     double *del, *res;
     double *yp0, *y, *yp, *ypred, *hsum, *ewt, *mask, *ones, *w1, *w2, *w3, *jval, *ytmp;
     int64_t ndiff;
-    bdf_lin lin[2];        /* iteration matrices: [0] the steps', [1] the consistent initialisation's */
+    bdf_lin lin[2];
+    int nsetup;            /* steps since the steps' matrix was last computed */        /* iteration matrices: [0] the steps', [1] the consistent initialisation's */
     double g_prev[BC_DFN_NLIM];
 };
 
@@ -283,6 +284,7 @@ static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, con
     }
     L->cjJ = c0;
     L->ss = 20.0;
+    if (L == &b->lin[0]) b->nsetup = 0;
     return 0;
 }
 
@@ -408,6 +410,7 @@ static int reset(bc_dfn_sim *s, bc_dfn_bdf *b, double tnext, bc_err *err)
     b->klast = 1;
     b->nsame = 0;
     set_ewt(s, b, y);
+    b->lin[0].ss = 20.0;  /* the steps' matrix survives, but its rate memory belongs to the old input */
     double ypn = wrms(b->yp0, b->ewt, b->mask, b->n, b->ndiff);
     double span = tnext - s->t;
     double h0 = ypn > 0.0 ? b->h0fac / ypn : span;
@@ -489,7 +492,7 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         memcpy(b->y, b->ypred, (size_t)n * sizeof(double));
         int fresh = 0;
         bdf_lin *L = &b->lin[0];
-        if (L->cjJ == 0.0 || c0 / L->cjJ > b->dcj || L->cjJ / c0 > b->dcj) {
+        if (L->cjJ == 0.0 || c0 / L->cjJ > b->dcj || L->cjJ / c0 > b->dcj || b->nsetup >= 20) {
             for (int64_t i = 0; i < n; ++i) b->yp[i] = c0 * b->y[i] + b->hsum[i];
             int st = setup_matrix(s, b, L, c0, b->y, b->yp);
             if (st < 0) goto linfail;
@@ -536,6 +539,7 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         }
         /* accepted: order and step size for the next step */
         s->stats[0] += 1;
+        b->nsetup += 1;
         int knew = k;
         double Ek = E;
         if (b->nh >= k + 1 && b->nsame >= k) {
