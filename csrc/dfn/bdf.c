@@ -47,22 +47,20 @@
 
 #include "dfn_sim_impl.h"
 
-/* Tuning (measured on PETLION's case, a 1C discharge and the 1-Hz drive profile of the benchmarks;
- * benchmarks/README.md gives the numbers): */
-#define BDF_KMAX 3       /* highest order: 5 took more steps than 3 on all three cases */
-#define BDF_NH (5 + 2)   /* history kept (room for orders up to 5) */
-#define BDF_EPCON 0.1    /* Newton tolerance in error-test units (IDA: 0.33; 0.1 halved the voltage error
-                          * for the same time: the RMS norm lets one algebraic component lag) */
-#define BDF_DCJ 4.1      /* the matrix is refreshed when c0 moves by more than this factor */
-#define BDF_GROW1 10.0   /* largest step growth at order 1 (BDF1 has no ratio limit; 2 above) */
-#ifndef BDF_HIC
-#define BDF_HIC 1e-3     /* consistent-initialisation step [s]: 1e-6 made the matrix so ill-conditioned
-                          * that KLU refactored from scratch every time (-20 % on the drive profile) */
-#endif
-#ifndef BDF_H0FAC
-#define BDF_H0FAC 2.0    /* first step after a reset: BDF_H0FAC / ||y'|| (0.5: 12 % slower, 8: error-test
-                          * failures) */
-#endif
+/* Tuning, measured on PETLION's case, the 1C discharge and the 1-Hz drive profile of the benchmarks
+ * (benchmarks/README.md has the numbers). */
+#define BDF_KMAX 3        /* highest order: 5 took more steps than 3 on all three cases */
+#define BDF_NH (5 + 2)    /* history kept (room for orders up to 5) */
+#define BDF_EPCON 0.33    /* Newton tolerance in error-test units (IDA's value; here in the max norm) */
+#define BDF_DCJ 4.1       /* the matrix is refreshed when c0 moves by more than this factor */
+#define BDF_MSBJ 20       /* steps between matrix refreshes at most (CVODE's msbp) */
+#define BDF_GROW1 10.0    /* largest step growth at order 1 (no step-ratio limit; 2.4 at order 2, 2 above) */
+#define BDF_ESAFE 1.5     /* safety factor on the error estimate: 1.0 gave 2-4x IDA's voltage error at
+                           * equal rtol on PETLION's case, 1.5 is within 2x for 6 % more time */
+#define BDF_HIC 1e-3      /* consistent-initialisation step [s]: 1e-6 made the matrix so ill-conditioned
+                           * that KLU refactored from scratch every time (-20 % on the drive profile) */
+#define BDF_H0FAC 2.0     /* first step after a reset: BDF_H0FAC / ||y'|| (0.5: 12 % slower, 8: error-test
+                           * failures) */
 #define BDF_MAXSTEPS 500000
 
 static const double bdf_C[6] = { 0.0, 0.5, 2.0 / 9.0, 3.0 / 22.0, 12.0 / 125.0, 10.0 / 137.0 };
@@ -169,6 +167,10 @@ int bc_dfn_bdf_new(const bc_dfn_sim *s, bc_dfn_bdf **out, bc_err *err)
     b->grow1 = BDF_GROW1;
     b->hic = BDF_HIC;
     b->h0fac = BDF_H0FAC;
+    for (int64_t i = 0; i < n; ++i) {
+        b->ndiff += b->mask[i] != 0.0;
+        b->ones[i] = 1.0;
+    }
     *out = b;
     return BC_OK;
 }
@@ -265,7 +267,10 @@ static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, con
         if (rc != 0) return 1;
         const double *av = N_VGetArrayPointer(s->atolv);
         const double sq = 1.4901161193847656e-08;
-        for (int64_t k = 0; k < m->n; ++k) s->incfloor[k] = fmax(s->rtol * fabs(y[k]) + av[k], sq * s->scale[k]);
+        for (int64_t k = 0; k < m->n; ++k) {
+            double a1 = s->rtol * fabs(y[k]) + av[k], a2 = sq * s->scale[k];
+            s->incfloor[k] = a1 > a2 ? a1 : a2;
+        }
         rc = bc_dfn_jac_fd(m, &s->csc, s->mode, s->value, c0, y, yp, b->ytmp, s->incfloor, b->w1, b->w2, b->w3, val);
         if (rc != 0) return 1;
     }
@@ -313,7 +318,13 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
             for (int64_t i = 0; i < n; ++i) b->del[i] *= scale;
         for (int64_t i = 0; i < n; ++i) y[i] += b->del[i];
         s->stats[3] += 1;
-        double dn = wrms(b->del, b->ewt, NULL, n, n);
+        /* weighted max norm: with the RMS norm one algebraic component (a potential, which sets
+         * the terminal voltage) may lag by sqrt(n) tolerances; 5x the voltage error of IDA */
+        double dn = 0.0;
+        for (int64_t i = 0; i < n; ++i) {
+            double q = fabs(b->del[i] * b->ewt[i]);
+            dn = q > dn ? q : dn;  /* not fmax: a libm call in this loop */
+        }
         if (!isfinite(dn)) return 1;
         if (it == 0) {
             oldnrm = dn;
@@ -483,7 +494,7 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         int taylor = b->nh < k + 1;
         if (!taylor) {
             interp(b, k + 1, t1, b->ypred);
-            kappa = bdf_C[k] / (1.0 + bdf_C[k]);
+            kappa = BDF_ESAFE * bdf_C[k] / (1.0 + bdf_C[k]);
         } else {  /* first step after a reset: Taylor predictor */
             for (int64_t i = 0; i < n; ++i) b->ypred[i] = b->hist[0][i] + h * b->yp0[i];
             kappa = 0.5;
@@ -492,7 +503,7 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         memcpy(b->y, b->ypred, (size_t)n * sizeof(double));
         int fresh = 0;
         bdf_lin *L = &b->lin[0];
-        if (L->cjJ == 0.0 || c0 / L->cjJ > b->dcj || L->cjJ / c0 > b->dcj || b->nsetup >= 20) {
+        if (L->cjJ == 0.0 || c0 / L->cjJ > b->dcj || L->cjJ / c0 > b->dcj || b->nsetup >= BDF_MSBJ) {
             for (int64_t i = 0; i < n; ++i) b->yp[i] = c0 * b->y[i] + b->hsum[i];
             int st = setup_matrix(s, b, L, c0, b->y, b->yp);
             if (st < 0) goto linfail;
@@ -555,15 +566,15 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
                 knew = k + 1;
             }
         }
+        /* the size follows the error of the order just used (also when the order goes up: that
+         * order's error is the smaller one), within the zero-stability limits of variable-step
+         * BDF on the step ratio: none at order 1, 1 + sqrt(2) at order 2, 2 above as IDA */
         double hnew = h;
-        double r = pow(2.0 * Ek + 1e-4, -1.0 / (knew + 1));
-        if (knew == k || knew < k) {
-            /* order 1 has no step-ratio stability limit: after a reset the size may grow by 10x a
-             * step (the ramp from the first, derivative-sized step is otherwise ~6 doublings) */
-            const double grow = knew == 1 ? b->grow1 : 2.0;
-            if (r >= 2.0) hnew = fmin(r, grow) * h;
-            else if (r <= 1.0) hnew = h * fmax(0.5, fmin(0.9, r));
-        }
+        const int kr = knew < k ? knew : k;
+        double r = pow(2.0 * Ek + 1e-4, -1.0 / (kr + 1));
+        const double grow = knew == 1 ? b->grow1 : (knew == 2 ? 2.4 : 2.0);
+        if (r >= 2.0) hnew = fmin(r, grow) * h;
+        else if (r <= 1.0) hnew = h * fmax(0.5, fmin(0.9, r));
         b->nsame = knew == k ? b->nsame + 1 : 0;
         b->k = knew;
         b->klast = k;

@@ -185,7 +185,7 @@ static inline bc_dfn_kin kinetics(const bc_dfn_model *m, int electrode, double c
     double i0 = prod > 0.0 ? kr * (p->alpha == 0.5 ? sqrt(prod) : pow(prod, p->alpha)) : 0.0;
     /* sinh from one exp away from 0 (libm's sinh goes through expm1: ~8 % of a drive cycle) */
     double xs = p->alpha * m->F_RT * k.eta, sh;
-    if (0 && fabs(xs) > 0.1 && fabs(xs) < 700.0) {
+    if (fabs(xs) > 0.1 && fabs(xs) < 700.0) {
         double e = exp(xs);
         sh = 0.5 * (e - 1.0 / e);
     } else {
