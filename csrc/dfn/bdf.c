@@ -57,10 +57,12 @@
 #define BDF_GROW1 10.0    /* largest step growth at order 1 (no step-ratio limit; 2.4 at order 2, 2 above) */
 #define BDF_ESAFE 1.5     /* safety factor on the error estimate: 1.0 gave 2-4x IDA's voltage error at
                            * equal rtol on PETLION's case, 1.5 is within 2x for 6 % more time */
-#define BDF_HIC 1e-3      /* consistent-initialisation step [s]: 1e-6 made the matrix so ill-conditioned
-                           * that KLU refactored from scratch every time (-20 % on the drive profile) */
+#define BDF_HIC 1e-7      /* consistent-initialisation step [s]: the differential components move by
+                           * h_ic y' (below any tolerance); see bdf_lin.dscale for its conditioning */
+#ifndef BDF_H0FAC
 #define BDF_H0FAC 2.0     /* first step after a reset: BDF_H0FAC / ||y'|| (0.5: 12 % slower, 8: error-test
                            * failures) */
+#endif
 #define BDF_MAXSTEPS 500000
 
 static const double bdf_C[6] = { 0.0, 0.5, 2.0 / 9.0, 3.0 / 22.0, 12.0 / 125.0, 10.0 / 137.0 };
@@ -72,6 +74,12 @@ typedef struct bdf_lin {
     int own;               /* created here (else the simulator's) */
     double cjJ;            /* c0 of the factorised matrix (0: none) */
     double ss;             /* Newton rate memory (IDA's ss) */
+    double *cs;            /* then column equilibration: the solve returns cs_j * correction_j */
+    double *rs;            /* row equilibration: row i of the system (matrix and residual) is
+                            * multiplied by 1 / max_j |M_ij|.  The residual's rows span ~1e-12
+                            * (potentials, in volts) to ~1e8 (kinetics, A/m^3); with c0 = 1/h_ic
+                            * added on the differential rows KLU's condition estimate then asked
+                            * for a full refactorisation at every initialisation */
 } bdf_lin;
 
 struct bc_dfn_bdf {
@@ -102,6 +110,10 @@ void bc_dfn_bdf_free(bc_dfn_bdf *b)
 {
     if (b == NULL) return;
     for (int j = 0; j < BDF_NH; ++j) free(b->hist[j]);
+    for (int j = 0; j < 2; ++j) {
+        free(b->lin[j].rs);
+        free(b->lin[j].cs);
+    }
     for (int j = 0; j < 2; ++j)
         if (b->lin[j].own) {
             if (b->lin[j].LS) SUNLinSolFree(b->lin[j].LS);
@@ -132,6 +144,14 @@ int bc_dfn_bdf_new(const bc_dfn_sim *s, bc_dfn_bdf **out, bc_err *err)
     b->vdel = N_VNew_Serial((sunindextype)n, s->ctx);
     b->vres = N_VNew_Serial((sunindextype)n, s->ctx);
     if (!ok || b->jval == NULL || b->vdel == NULL || b->vres == NULL) {
+        bc_dfn_bdf_free(b);
+        return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF work space");
+    }
+    for (int j = 0; j < 2; ++j) {
+        ok &= (b->lin[j].rs = (double *)malloc(sz)) != NULL;
+        ok &= (b->lin[j].cs = (double *)malloc(sz)) != NULL;
+    }
+    if (!ok) {
         bc_dfn_bdf_free(b);
         return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF work space");
     }
@@ -275,6 +295,22 @@ static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, con
         if (rc != 0) return 1;
     }
     if (rc != 0) return -1;
+    for (int64_t i = 0; i < m->n; ++i) L->rs[i] = 0.0;
+    for (int64_t j = 0; j < s->csc.n; ++j)
+        for (sunindextype q = s->csc.colptr[j]; q < s->csc.colptr[j + 1]; ++q) {
+            double a = fabs(val[q]);
+            if (a > L->rs[s->csc.rowval[q]]) L->rs[s->csc.rowval[q]] = a;
+        }
+    for (int64_t i = 0; i < m->n; ++i) L->rs[i] = L->rs[i] > 0.0 ? 1.0 / L->rs[i] : 1.0;
+    for (int64_t j = 0; j < s->csc.n; ++j) {
+        double cm = 0.0;
+        for (sunindextype q = s->csc.colptr[j]; q < s->csc.colptr[j + 1]; ++q) {
+            val[q] *= L->rs[s->csc.rowval[q]];
+            if (fabs(val[q]) > cm) cm = fabs(val[q]);
+        }
+        L->cs[j] = cm > 0.0 ? 1.0 / cm : 1.0;
+        for (sunindextype q = s->csc.colptr[j]; q < s->csc.colptr[j + 1]; ++q) val[q] *= L->cs[j];
+    }
     if (s->linsol == BC_DFN_LS_BAND) {
         SUNMatZero(L->A);
         for (int64_t j = 0; j < s->csc.n; ++j) {
@@ -311,9 +347,10 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
         if (bc_dfn_residual(&s->m, y, yp, s->mode, s->value, b->res) != 0) return 1;
         for (int64_t i = 0; i < n; ++i) {
             if (!isfinite(b->res[i])) return 1;
-            b->res[i] = -b->res[i];
+            b->res[i] *= -L->rs[i];
         }
         if (SUNLinSolSolve(L->LS, L->A, b->vdel, b->vres, 0.0) != 0) return 1;
+        for (int64_t i = 0; i < n; ++i) b->del[i] *= L->cs[i];
         if (scale != 1.0)
             for (int64_t i = 0; i < n; ++i) b->del[i] *= scale;
         for (int64_t i = 0; i < n; ++i) y[i] += b->del[i];
@@ -374,8 +411,19 @@ static int ic_solve(bc_dfn_sim *s, bc_dfn_bdf *b)
     }
     for (int64_t i = 0; i < n; ++i) {
         if (!isfinite(b->y[i])) return 1;
-        b->yp0[i] = b->mask[i] != 0.0 ? b->yp[i] : 0.0;
         if (b->mask[i] == 0.0) y0[i] = b->y[i];
+    }
+    /* y' of the consistent state from the residual itself: every differential row is m_i y'_i
+     * minus terms in y (residual.c), so y'_i = -F_i(y, 0) / (F_i(y, e) - F_i(y, 0)) */
+    memset(b->yp, 0, (size_t)n * sizeof(double));
+    s->stats[1] += 2;
+    if (bc_dfn_residual(&s->m, y0, b->yp, s->mode, s->value, b->res) != 0) return 1;
+    memcpy(b->yp, b->mask, (size_t)n * sizeof(double));
+    if (bc_dfn_residual(&s->m, y0, b->yp, s->mode, s->value, b->ytmp) != 0) return 1;
+    for (int64_t i = 0; i < n; ++i) {
+        double mi = b->ytmp[i] - b->res[i];
+        b->yp0[i] = (b->mask[i] != 0.0 && mi != 0.0) ? -b->res[i] / mi : 0.0;
+        if (!isfinite(b->yp0[i])) return 1;
     }
     return 0;
 }
