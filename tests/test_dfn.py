@@ -238,7 +238,8 @@ def test_step_reports_limits_not_errors():
     st = sim.step(3600.0, current_A=-2.3, soc_max=0.6)
     assert st.limit == "soc_max" and st.soc == pytest.approx(0.6, abs=1e-6)
     st = sim.step(10.0, power_W=-5.0)
-    assert st.voltage_V * st.current_A == pytest.approx(-5.0, rel=1e-8)
+    # the input row is an algebraic equation like the others: met to the Newton tolerance (rtol 1e-6)
+    assert st.voltage_V * st.current_A == pytest.approx(-5.0, rel=1e-6)
 
 
 def test_cccv_charge_tapers_and_terminates_on_current():

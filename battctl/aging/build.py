@@ -78,11 +78,15 @@ class MapOptions:
         self.dfn_options()  # validates the mesh and tolerances
 
     def dfn_options(self):
-        """The :class:`battctl.cell.dfn.DFNOptions` of this mesh and these tolerances."""
+        """The :class:`battctl.cell.dfn.DFNOptions` of this mesh and these tolerances.
+
+        The integrator is IDA, as when the shipped maps were computed (the cache key names these
+        options, not the integrator, so a rebuild must use the same one to reproduce them).
+        """
         from ..cell.dfn import DFNOptions
 
         return DFNOptions(n_neg=self.n_neg, n_sep=self.n_sep, n_pos=self.n_pos, n_r_neg=self.n_r_neg,
-                          n_r_pos=self.n_r_pos, rtol=self.rtol, atol=self.atol)
+                          n_r_pos=self.n_r_pos, rtol=self.rtol, atol=self.atol, integrator="ida")
 
 
 def film_rate_row(soc: float, *, currents_A, cell: CellParameters, sei: SEIParameters,

@@ -66,7 +66,7 @@ class DFNOptions:
     atol: float = 1e-6
     linear_solver: str = "auto"
     jacobian: str = "fd"
-    integrator: str = "ida"
+    integrator: str = "bdf"
 
     def __post_init__(self) -> None:
         if self.integrator not in ("ida", "bdf"):

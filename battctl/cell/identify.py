@@ -68,11 +68,12 @@ class ECMOptions:
         self.dfn_options()
 
     def dfn_options(self):
-        """The DFN mesh and tolerances as :class:`battctl.cell.dfn.DFNOptions`."""
+        """The DFN mesh and tolerances as :class:`battctl.cell.dfn.DFNOptions` (IDA, as for the
+        shipped identification: its cache key does not name the integrator)."""
         from .dfn import DFNOptions
 
         return DFNOptions(n_neg=self.n_neg, n_sep=self.n_sep, n_pos=self.n_pos, n_r_neg=self.n_r_neg,
-                          n_r_pos=self.n_r_pos, rtol=self.rtol, atol=self.atol)
+                          n_r_pos=self.n_r_pos, rtol=self.rtol, atol=self.atol, integrator="ida")
 
 
 def slow_run(direction: str, *, soc_grid, cell: CellParameters, sei: SEIParameters, options: ECMOptions) -> dict:

@@ -43,8 +43,9 @@ def feasibility_row(soc: float, *, powers_W, cell: CellParameters, sei: SEIParam
     from ..cell.dfn import DFN
     from ..errors import SolverError
 
+    # IDA, as when the shipped table was computed (its cache key does not name the integrator)
     model = DFN(cell, sei, n_neg=mesh[0], n_sep=mesh[1], n_pos=mesh[2], n_r_neg=mesh[3], n_r_pos=mesh[4],
-                rtol=rtol)
+                rtol=rtol, integrator="ida")
     sim = model.simulator(float(soc))
     p = np.asarray(powers_W, dtype=float)
     code = np.zeros(p.size)

@@ -51,7 +51,9 @@
  * (benchmarks/README.md has the numbers). */
 #define BDF_KMAX 3        /* highest order: 5 took more steps than 3 on all three cases */
 #define BDF_NH (5 + 2)    /* history kept (room for orders up to 5) */
+#ifndef BDF_EPCON
 #define BDF_EPCON 0.33    /* Newton tolerance in error-test units (IDA's value; here in the max norm) */
+#endif
 #define BDF_DCJ 4.1       /* the matrix is refreshed when c0 moves by more than this factor */
 #define BDF_MSBJ 20       /* steps between matrix refreshes at most (CVODE's msbp) */
 #define BDF_GROW1 10.0    /* largest step growth at order 1 (no step-ratio limit; 2.4 at order 2, 2 above) */
@@ -469,7 +471,11 @@ static int reset(bc_dfn_sim *s, bc_dfn_bdf *b, double tnext, bc_err *err)
     b->klast = 1;
     b->nsame = 0;
     set_ewt(s, b, y);
-    b->lin[0].ss = 20.0;  /* the steps' matrix survives, but its rate memory belongs to the old input */
+    /* forget the steps' matrix: a run from a given state and input then does not depend on what
+     * ran before (snapshot/restore replays exactly); after a jump the first step's c0 is far from
+     * the old one anyway, so this costs few extra matrices */
+    b->lin[0].cjJ = 0.0;
+    b->nsetup = 0;
     double ypn = wrms(b->yp0, b->ewt, b->mask, b->n, b->ndiff);
     double span = tnext - s->t;
     double h0 = ypn > 0.0 ? b->h0fac / ypn : span;
