@@ -18,6 +18,7 @@ from battctl.slow.dfn import residual as residual_numpy
 
 F = 96485.33212
 COARSE = dict(n_neg=6, n_sep=4, n_pos=6, n_r_neg=6, n_r_pos=5)
+INTEGRATORS = ("bdf", "ida")  # battctl's own BDF (the default) and SUNDIALS IDA
 
 
 def lithium_mol(model: DFN, states: np.ndarray) -> np.ndarray:
@@ -90,8 +91,9 @@ def test_rest_state_is_consistent_and_at_ocv():
 
 
 # ---------------------------------------------------------------- conservation and counting
-def test_lithium_conserved_without_sei():
-    model = DFN(sei=NO_SEI, **COARSE)
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_lithium_conserved_without_sei(integrator):
+    model = DFN(sei=NO_SEI, integrator=integrator, **COARSE)
     res = simulate(model, [CC(2.3 * 2, duration_s=600), Rest(300), CC(-2.3, duration_s=600)], soc0=0.7,
                    fields=True, n_out=20)
     li = lithium_mol(model, res.states)
@@ -99,9 +101,10 @@ def test_lithium_conserved_without_sei():
     assert np.all(np.abs(res.li_lost_mol) < 1e-10 * li[0])  # no side reaction: no film
 
 
+@pytest.mark.parametrize("integrator", INTEGRATORS)
 @pytest.mark.parametrize("sei", [SEI_RAMADASS2004, SEI_BASHASH2011])
-def test_lithium_loss_equals_side_reaction_charge(sei):
-    model = DFN(sei=sei, **COARSE)
+def test_lithium_loss_equals_side_reaction_charge(sei, integrator):
+    model = DFN(sei=sei, integrator=integrator, **COARSE)
     res = simulate(model, [CC(-2.3, duration_s=1200), Rest(3600)], soc0=0.5, fields=True, n_out=20)
     li = lithium_mol(model, res.states)
     lost_inventory = li[0] - li
@@ -111,8 +114,9 @@ def test_lithium_loss_equals_side_reaction_charge(sei):
                                rtol=1e-4, atol=1e-9 * li[0])
 
 
-def test_charge_counting_against_soc():
-    model = DFN(sei=NO_SEI, **COARSE)
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_charge_counting_against_soc(integrator):
+    model = DFN(sei=NO_SEI, integrator=integrator, **COARSE)
     res = simulate(model, CC(3.0, duration_s=1500), soc0=0.9, n_out=50)
     q_Ah = np.trapezoid(res.current_A, res.time_s) / 3600.0
     assert (res.soc[0] - res.soc[-1]) * model.capacity_Ah == pytest.approx(q_Ah, rel=1e-7)
@@ -145,8 +149,9 @@ def test_1c_and_5c_discharges_show_the_lfp_plateau():
     assert r5.discharged_Ah < r1.discharged_Ah
 
 
-def test_relaxation_to_ocv_at_rest():
-    model = DFN(sei=NO_SEI, **COARSE)
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_relaxation_to_ocv_at_rest(integrator):
+    model = DFN(sei=NO_SEI, integrator=integrator, **COARSE)
     res = simulate(model, [CC(2.3, duration_s=1200), Rest(6 * 3600)], soc0=0.9, output_period_s=5.0)
     rest = res.step == 1
     gap = np.abs(res.voltage_V[rest] - model.ocv(res.soc[rest]))
@@ -186,8 +191,9 @@ def test_film_growth_increases_with_charge_current():
     assert np.all(np.diff(growth) > 0)
 
 
-def test_current_voltage_and_power_modes_agree_on_one_trajectory():
-    model = DFN(sei=SEI_RAMADASS2004, **COARSE)
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_current_voltage_and_power_modes_agree_on_one_trajectory(integrator):
+    model = DFN(sei=SEI_RAMADASS2004, integrator=integrator, **COARSE)
     sim = model.simulator(0.8)
     sim.step(200.0, current_A=2.3)  # past the initial transient
     start = sim.snapshot()
@@ -317,9 +323,10 @@ def test_coloured_sparse_jacobian_equals_column_by_column_differences():
 
 
 @pytest.mark.skipif(not _core.have_klu(), reason="this build has no KLU")
-def test_klu_and_band_paths_give_the_same_discharge():
-    rk = simulate(DFN(linear_solver="klu", **COARSE), CC(4.6), soc0=0.9, n_out=50)
-    rb = simulate(DFN(linear_solver="band", **COARSE), CC(4.6), soc0=0.9, n_out=50)
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_klu_and_band_paths_give_the_same_discharge(integrator):
+    rk = simulate(DFN(linear_solver="klu", integrator=integrator, **COARSE), CC(4.6), soc0=0.9, n_out=50)
+    rb = simulate(DFN(linear_solver="band", integrator=integrator, **COARSE), CC(4.6), soc0=0.9, n_out=50)
     assert rk.termination == rb.termination == ["voltage_min"]
     assert rk.time_s[-1] == pytest.approx(rb.time_s[-1], rel=1e-5)
     np.testing.assert_allclose(rk.voltage_V[:-1], rb.voltage_V[:-1], atol=2e-5)

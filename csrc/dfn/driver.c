@@ -413,7 +413,9 @@ int bc_dfn_sim_run(bc_dfn_sim *s, int64_t nseg, const double *seg_t, const int *
             flag = IDASolve(s->mem, target, &tret, s->yy, s->yp, IDA_NORMAL);
             if (flag < 0) {
                 bc_ida_fail(err, BC_ESOLVER, "IDASolve", flag, &s->sink);
-                /* the partial result holds the rows written up to s->t: report that time */
+                /* IDA returns the solution of its last successful step, at tret: the final row
+                 * (written at done:) must carry that time, not the last output time */
+                if (tret > s->t) s->t = tret;
                 err->t_reached = s->t;
                 s->need_ic = 1;
                 goto done;

@@ -1,0 +1,107 @@
+"""battctl's BDF integrator (csrc/dfn/bdf.c) against SUNDIALS IDA on the same DFN.
+
+IDA at a tight tolerance is the independent reference: the two codes share only the residual.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from battctl import SolverError, _core
+from battctl.bench.case_dfn import drive_profile
+from battctl.cell import CC, CV, DFN, Rest, simulate
+from battctl.params import NO_SEI, SEI_RAMADASS2004
+
+COARSE = dict(n_neg=6, n_sep=4, n_pos=6, n_r_neg=6, n_r_pos=5)
+
+
+def _discharge(integrator: str, rtol: float, sei=NO_SEI):
+    model = DFN(sei=sei, rtol=rtol, atol=1e-6, integrator=integrator, **COARSE)
+    return simulate(model, [CC(2.3), Rest(1800)], soc0=1.0, output_period_s=10.0)
+
+
+def _rms_mV(a, ref) -> float:
+    t = np.linspace(0.0, min(a.time_s[-1], ref.time_s[-1]) - 1.0, 500)
+    d = np.interp(t, a.time_s, a.voltage_V) - np.interp(t, ref.time_s, ref.voltage_V)
+    return float(np.sqrt(np.mean(d ** 2)) * 1e3)
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return _discharge("ida", 1e-9)
+
+
+def test_bdf_matches_tight_ida_on_a_discharge_and_rest(reference):
+    got = _discharge("bdf", 1e-6)
+    assert got.termination == reference.termination == ["voltage_min", "end"]
+    # the cut-off is located on the step polynomial: the same time to 0.1 s of ~3600 s
+    t_cut = [r.time_s[r.step == 0][-1] for r in (got, reference)]
+    assert abs(t_cut[0] - t_cut[1]) < 0.1
+    assert got.discharged_Ah == pytest.approx(reference.discharged_Ah, rel=1e-5)
+    assert _rms_mV(got, reference) < 0.05
+
+
+def test_bdf_error_falls_as_the_tolerance_tightens(reference):
+    err = [_rms_mV(_discharge("bdf", rtol), reference) for rtol in (1e-3, 1e-4, 1e-5, 1e-6)]
+    assert err[-1] < 0.05 and err[0] < 2.0
+    # error control: each decade of rtol buys accuracy (allowing 20 % noise between neighbours)
+    assert all(b < 1.2 * a for a, b in zip(err, err[1:]))
+    assert err[-1] < err[0] / 10
+
+
+def test_bdf_matches_ida_on_a_stepped_drive_profile():
+    prof = drive_profile(duration_s=400)
+    volts = {}
+    for integrator, rtol in (("ida", 1e-8), ("bdf", 1e-4)):
+        model = DFN(sei=SEI_RAMADASS2004, rtol=rtol, atol=1e-6, integrator=integrator, **COARSE)
+        sim = model.simulator(0.8)
+        volts[integrator] = np.array([sim.step(1.0, current_A=float(c)).voltage_V for c in prof])
+        if integrator == "bdf":
+            st = sim.stats()
+    d = volts["bdf"] - volts["ida"]
+    assert np.sqrt(np.mean(d ** 2)) < 5e-5 and np.max(np.abs(d)) < 5e-4   # V
+    # an input change costs one consistent initialisation, not a restart of the whole solver
+    changes = int(np.count_nonzero(np.diff(prof))) + 1
+    assert st["restarts"] >= changes and st["steps"] < 4 * len(prof)
+
+
+def test_bdf_potentiostatic_hold_is_exact_and_the_taper_ends_on_its_limit():
+    model = DFN(**COARSE)  # default integrator: bdf
+    assert model.options.integrator == "bdf"
+    res = simulate(model, [CC(-2.3, until_voltage_V=3.6), CV(3.6, until_current_A=0.115)], soc0=0.2)
+    ida = simulate(DFN(integrator="ida", **COARSE), [CC(-2.3, until_voltage_V=3.6), CV(3.6, until_current_A=0.115)],
+                   soc0=0.2)
+    assert res.termination == ida.termination == ["voltage_max", "current_min"]
+    assert np.allclose(res.voltage_V[res.step == 1], 3.6, atol=1e-8)
+    assert res.time_s[-1] == pytest.approx(ida.time_s[-1], rel=1e-3)
+
+
+@pytest.mark.parametrize("integrator", ["bdf", "ida"])
+def test_failure_mid_step_keeps_the_state_reached_and_recovers(integrator):
+    model = DFN(integrator=integrator, **COARSE)
+    sim = model.simulator(0.5)
+    before = sim.snapshot()
+    with pytest.raises(SolverError) as info:
+        sim.step(600.0, current_A=40.0, v_min_V=-1000.0)  # the electrolyte empties after ~94 s
+    part = info.value.partial
+    # the partial row is the state reached, at the time reached (both ~94 s, not the step start)
+    assert 90.0 < info.value.t_reached < 100.0 and part.t_s == pytest.approx(info.value.t_reached)
+    assert part.current_A == pytest.approx(40.0, rel=1e-6) and part.soc < 0.05
+    sim.restore(before)
+    st = sim.step(10.0, current_A=2.3)
+    assert st.limit is None and 3.0 < st.voltage_V < 3.5
+
+
+def test_integrator_option_is_validated():
+    with pytest.raises(ValueError, match="integrator"):
+        DFN(integrator="rk4")
+    assert DFN(integrator="ida").options.integrator == "ida"
+
+
+@pytest.mark.skipif(not _core.have_klu(), reason="this build has no KLU")
+def test_bdf_solver_counters_are_consistent():
+    res = _discharge("bdf", 1e-4, sei=SEI_RAMADASS2004)
+    st = res.stats
+    assert st["steps"] > 10 and st["newton_iters"] >= st["steps"]
+    assert st["residual_evals"] > st["newton_iters"] and st["jacobian_evals"] >= 1
+    assert st["restarts"] >= 2  # the discharge and the rest (plus any re-initialisation after a failed step)
