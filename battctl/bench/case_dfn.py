@@ -1,10 +1,16 @@
 """Benchmarks of the DFN cell model against PyBaMM's DFN on its IDAKLU solver.
 
 - ``dfn_1c``: 1C discharge to the 2.0 V cut-off from a rested full cell, with SEI growth.
-- ``dfn_drive``: a 1-hour, 1-Hz current profile through the stepping interface, with SEI.
+- ``dfn_drive``: a 1-hour, 1-Hz current profile through the stepping interface, with SEI (the
+  20-cell mesh of the PyBaMM comparison); ``dfn_drive_default`` the same on the default mesh.
 - ``dfn_petlion``: PETLION's published case (10 cells per domain in x and r, rtol 1e-3, 1C
   discharge, no SEI); PETLION reports a 2.6 ms median (Berliner et al., J. Electrochem. Soc. 168
   (2021) 090504; README / getting_started notebook of MarcBerliner/PETLION.jl) -- it is not run here.
+
+battctl runs on its default integrator (its own BDF, ``csrc/dfn/bdf.c``); the same model on SUNDIALS
+IDA (``integrator="ida"``) is timed beside it as a second reference, and the agreement line gives the
+RMS voltage error of both against battctl-on-IDA at rtol 1e-7 ("tight"; 1e-8 fails on the drive profile) on the same mesh: the
+accuracy each buys at the tolerance the case sets.
 
 PyBaMM (the ``bench`` extra) solves its DFN with the same mesh sizes and tolerances on its A123
 LiFePO4 set ``Prada2013`` (plus the SEI block of its ``Ramadass2004`` set, "reaction limited").  The
@@ -23,6 +29,7 @@ from .runner import Case
 
 MESH_PYBAMM = dict(n_neg=20, n_sep=20, n_pos=20, n_r_neg=20, n_r_pos=20)
 MESH_PETLION = dict(n_neg=10, n_sep=10, n_pos=10, n_r_neg=10, n_r_pos=10)
+MESH_DEFAULT = MESH_PETLION  # battctl's default mesh (DFNOptions) is PETLION's
 
 
 def drive_profile(seed: int = 2011, duration_s: int = 3600, capacity_Ah: float = 2.3) -> np.ndarray:
@@ -48,11 +55,41 @@ def _setup(mesh: dict, rtol: float, atol: float, sei: bool) -> dict:
     from battctl.params import NO_SEI, SEI_RAMADASS2004
 
     t0 = time.perf_counter()
-    model = DFN(sei=SEI_RAMADASS2004 if sei else NO_SEI, rtol=rtol, atol=atol, **mesh)
+    sei_set = SEI_RAMADASS2004 if sei else NO_SEI
+    model = DFN(sei=sei_set, rtol=rtol, atol=atol, **mesh)
     sim = Simulator(model)
     setup_s = time.perf_counter() - t0
-    return {"model": model, "sim": sim, "setup_s": setup_s, "mesh": mesh, "rtol": rtol, "atol": atol,
-            "sei": sei, "profile": drive_profile()}
+    ida = Simulator(DFN(sei=sei_set, rtol=rtol, atol=atol, integrator="ida", **mesh))
+    tight = Simulator(DFN(sei=sei_set, rtol=1e-7, atol=1e-8, integrator="ida", **mesh))
+    return {"model": model, "sim": sim, "sim_ida": ida, "sim_tight": tight, "setup_s": setup_s, "mesh": mesh,
+            "rtol": rtol, "atol": atol, "sei": sei, "profile": drive_profile()}
+
+
+def _on(sim_key: str, run):
+    """``run`` on another of the set-up's simulators (battctl on IDA, or the tight solution)."""
+    def go(inp: dict):
+        return run({**inp, "sim": inp[sim_key]})
+    return go
+
+
+def _tight(inp: dict, run) -> dict:
+    """The rtol 1e-7 IDA solution of this case (computed once, not timed)."""
+    if "tight" not in inp:
+        inp["tight"] = run({**inp, "sim": inp["sim_tight"]})
+    return inp["tight"]
+
+
+def _accuracy(ours, refs, tight) -> str:
+    """RMS voltage error [mV] of battctl (default integrator) and battctl-on-IDA against the tight solution."""
+    out = []
+    for name, r in (("battctl", ours), ("battctl IDA", refs.get(IDA_REF))):
+        if r is None:
+            continue
+        t_end = min(r["t"][-1], tight["t"][-1]) - 1.0
+        tt = np.linspace(0.0, t_end, 2000)
+        dv = np.interp(tt, r["t"], r["V"]) - np.interp(tt, tight["t"], tight["V"])
+        out.append(f"{name} {np.sqrt(np.mean(dv ** 2)) * 1e3:.3f} mV")
+    return "RMS dV vs tight (IDA rtol 1e-7): " + ", ".join(out)
 
 
 def _ours_discharge(inp: dict):
@@ -126,7 +163,11 @@ def _pybamm(kind: str):
 
 def _check(ours, refs) -> str:
     parts = [f"battctl: end {ours['t'][-1]:.0f} s, set-up {ours['setup_s'] * 1e3:.1f} ms"]
+    if "tight" in ours:
+        parts.append(_accuracy(ours, refs, ours["tight"]))
     for name, r in refs.items():
+        if name == IDA_REF:
+            continue
         t_end = min(ours["t"][-1], r["t"][-1])
         tt = np.linspace(0.0, t_end, 400)
         rms = np.sqrt(np.mean((np.interp(tt, ours["t"], ours["V"]) - np.interp(tt, r["t"], r["V"])) ** 2))
@@ -135,16 +176,32 @@ def _check(ours, refs) -> str:
     return "; ".join(parts)
 
 
-def _make(name, description, setup, ours, kind, target, repeats):
-    ref = "pybamm IDAKLU (same cell)" if kind == "match" else "pybamm IDAKLU (Prada2013)"
+IDA_REF = "battctl on SUNDIALS IDA"
+
+
+def _with_tight(run):
+    """``run``, with the tight solution of the case attached to its result (for the accuracy line)."""
+    def go(inp: dict):
+        res = run(inp)
+        res["tight"] = _tight(inp, run)
+        return res
+    return go
+
+
+def _make(name, description, setup, ours, kind, target, repeats, pybamm=True):
+    refs = {IDA_REF: _on("sim_ida", ours)}
+    if pybamm:
+        refs["pybamm IDAKLU (same cell)" if kind == "match" else "pybamm IDAKLU (Prada2013)"] = _pybamm(kind)
     check = _check_match if kind == "match" else _check
-    return Case(name, description, setup, ours, {ref: _pybamm(kind)}, check,
-                target=target, repeats=repeats, ref_repeats=repeats)
+    timed = ours if kind == "match" else _with_tight(ours)
+    return Case(name, description, setup, timed, refs, check, target=target, repeats=repeats, ref_repeats=repeats)
 
 
 def _check_match(ours, refs) -> str:
     parts = [f"battctl: end {ours['t'][-1]:.0f} s, set-up {ours['setup_s'] * 1e3:.1f} ms"]
     for name, r in refs.items():
+        if name == IDA_REF:
+            continue
         t_end = min(ours["t"][-1], r["t"][-1]) - 1.0
         tt = np.linspace(0.0, t_end, 400)
         dv = np.interp(tt, ours["t"], ours["V"]) - np.interp(tt, r["t"], r["V"])
@@ -161,8 +218,10 @@ def _setup_match(rtol: float = 1e-6, atol: float = 1e-8) -> dict:
 
     inp = _setup(MESH_PYBAMM, rtol, atol, False)
     # PyBaMM's DFN without SEI has no film resistance: R_SEI = 0 on our side too
-    model = DFN(sei=NO_SEI.replace(resistance_sei_ohm_m2=0.0), rtol=rtol, atol=atol, **MESH_PYBAMM)
-    inp.update(model=model, sim=Simulator(model))
+    sei = NO_SEI.replace(resistance_sei_ohm_m2=0.0)
+    model = DFN(sei=sei, rtol=rtol, atol=atol, **MESH_PYBAMM)
+    inp.update(model=model, sim=Simulator(model),
+               sim_ida=Simulator(DFN(sei=sei, rtol=rtol, atol=atol, integrator="ida", **MESH_PYBAMM)))
     return inp
 
 
@@ -189,6 +248,10 @@ def _setup_drive() -> dict:
     return _setup(MESH_PYBAMM, 1e-4, 1e-6, True)
 
 
+def _setup_drive_default_mesh() -> dict:
+    return _setup(MESH_DEFAULT, 1e-4, 1e-6, True)
+
+
 def _setup_petlion() -> dict:
     return _setup(MESH_PETLION, 1e-3, 1e-6, False)
 
@@ -203,6 +266,9 @@ CASES = [
           _setup_1c, _ours_discharge, "1c", ">= 10x faster than PyBaMM IDAKLU (solve only, same mesh and tolerances)", 7),
     _make("dfn_drive", "DFN + SEI, 1 h of 1-Hz current through Simulator.step (3600 steps); same mesh",
           _setup_drive, _ours_drive, "drive", ">= 10x faster than PyBaMM IDAKLU; 1 h in < 0.18 s (1/20,000 real time)", 3),
+    _make("dfn_drive_default", "DFN + SEI, 1 h of 1-Hz current through Simulator.step on battctl's default mesh "
+          "(x 10/10/10, r 10/10), rtol 1e-4, atol 1e-6", _setup_drive_default_mesh, _ours_drive, "drive",
+          "1 h in < 0.18 s (1/20,000 real time) on one core", 5, pybamm=False),
     _make("dfn_petlion", "PETLION's case: DFN 10 cells per domain (x and r), rtol 1e-3, 1C discharge, no SEI",
           _setup_petlion, _ours_discharge, "1c", "< 2.6 ms (PETLION's published median, JIT excluded)", 21),
 ]
