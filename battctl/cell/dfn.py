@@ -41,7 +41,7 @@ class DFNOptions:
     n_r_neg, n_r_pos : int
         Spherical shells per anode / cathode particle.
     rtol : float
-        IDA relative tolerance.
+        Relative tolerance of the integrator.
     atol : float
         Absolute tolerance relative to each component's typical size (concentrations to c_max,
         potentials to 1 V, film to 1 nm, currents to 1C).
@@ -55,6 +55,13 @@ class DFNOptions:
         differences of the C residual).  The default is "fd" because it was faster: on PETLION's
         case the analytic matrix took 294 Newton iterations against 162 (IDA reuses the matrix
         over several steps, and the increment-sized secant tolerates that better).
+    integrator : {"bdf", "ida"}
+        "bdf" (default): battctl's own variable-step, variable-order (1-3) BDF in C
+        (``csrc/dfn/bdf.c``): an input change costs one consistent-initialisation Newton solve,
+        and its matrix, step size and history survive steps whose input does not change -- what
+        the closed loop does every second.  "ida": SUNDIALS IDA, restarted (IDAReInit +
+        IDACalcIC) at every input change.  Same residual, Jacobian and tolerances; measured ~3x
+        faster with "bdf" at the same or smaller error against a tight solution.
     """
 
     n_neg: int = 10

@@ -3,9 +3,9 @@
  *
  * A run integrates a schedule of constant-input segments (current, voltage or power),
  * writes the outputs at the requested times, and stops at the first limit crossed
- * (voltage, SOC, |I| taper) -- a termination reason, not an error.  Each segment start
- * re-initialises IDA and computes consistent algebraic variables (IDACalcIC), so an input
- * may jump between segments.
+ * (voltage, SOC, |I| taper) -- a termination reason, not an error.  An input may jump between
+ * segments: the integrator then computes consistent algebraic variables (IDA: IDAReInit +
+ * IDACalcIC; battctl's BDF, bdf.c: one implicit-Euler solve of 1e-7 s) and restarts its history.
  */
 #ifndef BC_DFN_SIM_H
 #define BC_DFN_SIM_H
@@ -28,7 +28,8 @@ enum { BC_DFN_NSTAT = 7 };  /* steps, residual evals (incl. Jacobian DQ), Jacobi
 
 typedef struct bc_dfn_sim bc_dfn_sim;
 
-/* Linear solvers: band LU with IDA's difference quotients, KLU with a coloured sparse
+/* Linear solvers: band LU with IDA's difference quotients (the BDF integrator fills the band from
+ * the coloured sparse difference quotients), KLU with a coloured sparse
  * difference-quotient Jacobian (jac_sparse.h), or KLU with the analytic Jacobian (jacobian.c). */
 enum { BC_DFN_LS_BAND = 0, BC_DFN_LS_KLU = 1, BC_DFN_LS_KLU_ANALYTIC = 2 };
 

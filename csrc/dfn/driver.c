@@ -1,5 +1,6 @@
 /*
- * driver.c -- SUNDIALS IDA driver of the DFN model (see dfn_sim.h for the contract).
+ * driver.c -- the DFN simulator (see dfn_sim.h for the contract) and its SUNDIALS IDA driver.
+ * A simulator created with BC_DFN_INT_BDF has no IDA memory: bc_dfn_sim_run hands it to bdf.c.
  *
  * Linear solver: SUNDIALS band LU with IDA's difference-quotient Jacobian; the half-bandwidths
  * come from the dependency pattern of residual.c (bc_dfn_bandwidths), computed at set-up.
