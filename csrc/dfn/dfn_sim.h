@@ -3,9 +3,9 @@
  *
  * A run integrates a schedule of constant-input segments (current, voltage or power),
  * writes the outputs at the requested times, and stops at the first limit crossed
- * (voltage, SOC, |I| taper) -- a termination reason, not an error.  Each segment start
- * re-initialises IDA and computes consistent algebraic variables (IDACalcIC), so an input
- * may jump between segments.
+ * (voltage, SOC, |I| taper) -- a termination reason, not an error.  An input may jump between
+ * segments: the integrator then computes consistent algebraic variables (IDA: IDAReInit +
+ * IDACalcIC; battctl's BDF, bdf.c: one implicit-Euler solve of 1e-7 s) and restarts its history.
  */
 #ifndef BC_DFN_SIM_H
 #define BC_DFN_SIM_H
@@ -28,16 +28,22 @@ enum { BC_DFN_NSTAT = 7 };  /* steps, residual evals (incl. Jacobian DQ), Jacobi
 
 typedef struct bc_dfn_sim bc_dfn_sim;
 
-/* Linear solvers: band LU with IDA's difference quotients, KLU with a coloured sparse
+/* Linear solvers: band LU with IDA's difference quotients (the BDF integrator fills the band from
+ * the coloured sparse difference quotients), KLU with a coloured sparse
  * difference-quotient Jacobian (jac_sparse.h), or KLU with the analytic Jacobian (jacobian.c). */
 enum { BC_DFN_LS_BAND = 0, BC_DFN_LS_KLU = 1, BC_DFN_LS_KLU_ANALYTIC = 2 };
 
+/* Integrators: SUNDIALS IDA, or battctl's own variable-step variable-order BDF (bdf.c). */
+enum { BC_DFN_INT_IDA = 0, BC_DFN_INT_BDF = 1 };
+
 int bc_dfn_sim_new(const bc_dfn_params *p, int nn, int ns, int np, int nr_n, int nr_p, double rtol, double atol,
-                   int linsol, bc_dfn_sim **out, bc_err *err);
+                   int linsol, int integrator, bc_dfn_sim **out, bc_err *err);
 void bc_dfn_sim_free(bc_dfn_sim *s);
 
 const bc_dfn_model *bc_dfn_sim_model(const bc_dfn_sim *s);
 double bc_dfn_sim_time(const bc_dfn_sim *s);
+/* Spatially averaged film thickness of the current state [m]. */
+double bc_dfn_sim_mean_delta(const bc_dfn_sim *s);
 /* Copy the state vector (length model->n) out / in.  Setting a state schedules a consistent IC. */
 void bc_dfn_sim_get_state(const bc_dfn_sim *s, double *y);
 void bc_dfn_sim_set_state(bc_dfn_sim *s, double t, const double *y);
