@@ -87,8 +87,9 @@ def _fmt(seconds: float) -> str:
     return f"{seconds * 1e6:8.1f} us"
 
 
-def run_case(case: Case, repeats: Optional[int] = None, out=sys.stdout) -> dict:
+def run_case(case: Case, repeats: Optional[int] = None, out=None) -> dict:
     """Time one case and print its rows; returns a dict of medians and ratios."""
+    out = sys.stdout if out is None else out  # looked up per call (a default would bind it at import)
     inputs = case.setup()
     n = repeats or case.repeats
     med, times, ours_res = _time(case.ours, inputs, n)
