@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from typing import Optional, Sequence
 
+import math
+
 import numpy as np
 
 
@@ -106,7 +108,7 @@ def as_float(value, name: str, *, lo: Optional[float] = None, hi: Optional[float
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise TypeError(f"{name}: expected a real number, got {type(value).__name__}")
     v = float(value)
-    if not np.isfinite(v):
+    if not math.isfinite(v):  # math, not numpy: this runs once per closed-loop step
         raise ValueError(f"{name}: expected a finite number, got {v}")
     if lo is not None and (v < lo or (lo_open and v == lo)):
         raise ValueError(f"{name}: expected {'>' if lo_open else '>='} {lo}, got {v}")

@@ -282,12 +282,14 @@ class Simulator:
         ends the step early and is reported in ``limit``.
         """
         dt_s = as_float(dt_s, "dt_s", lo=0.0, lo_open=True)
-        given = [(k, v) for k, v in (("current", current_A), ("power", power_W), ("voltage", voltage_V))
-                 if v is not None]
-        if len(given) != 1:
+        if (current_A is None) + (power_W is None) + (voltage_V is None) != 2:
             raise TypeError("step: give exactly one of current_A, power_W or voltage_V")
-        kind, value = given[0]
-        value = as_float(value, f"{kind}_{'A' if kind == 'current' else ('W' if kind == 'power' else 'V')}")
+        if current_A is not None:
+            kind, value = "current", as_float(current_A, "current_A")
+        elif power_W is not None:
+            kind, value = "power", as_float(power_W, "power_W")
+        else:
+            kind, value = "voltage", as_float(voltage_V, "voltage_V")
         c = self.model.cell
         vmin = c.v_min_V if v_min_V is None else as_float(v_min_V, "v_min_V")
         vmax = c.v_max_V if v_max_V is None else as_float(v_max_V, "v_max_V")

@@ -756,10 +756,30 @@ int bc_dfn_bdf_run(bc_dfn_sim *s, int64_t nseg, const double *seg_t, const int *
             int q = find_root(s, b, &troot);
             double tstop = q >= 0 ? troot : b->th[0];
             const int m = b->klast + 1 < b->nh ? b->klast + 1 : b->nh;
+            /* rows inside the step: the scalar outputs (V, I, SOC, mean film, lithium lost) are
+             * linear in the state, so without states requested they are interpolated from their
+             * values at the step's nodes instead of interpolating the whole state per row */
+            double nodes[BDF_NH * BC_DFN_NOUT];
+            int have_nodes = 0;
             while (k_out < nout && t_out[k_out] <= tstop * (1 + 1e-15)) {
                 double tq = t_out[k_out++];
                 if (tq >= b->th[0]) {
                     bc_dfn_write_row(s, tq, b->hist[0], out, out_y, row++);
+                } else if (out_y == NULL) {
+                    if (!have_nodes) {
+                        for (int j = 0; j < m; ++j) bc_dfn_write_row(s, b->th[j], b->hist[j], nodes, NULL, j);
+                        have_nodes = 1;
+                    }
+                    double w[BDF_NH];
+                    lagrange(b->th, m, tq, w);
+                    double *o = out + row * BC_DFN_NOUT;
+                    for (int qq = 0; qq < BC_DFN_NOUT; ++qq) {
+                        double v = 0.0;
+                        for (int j = 0; j < m; ++j) v += w[j] * nodes[j * BC_DFN_NOUT + qq];
+                        o[qq] = v;
+                    }
+                    o[BC_DFN_OUT_T] = tq;
+                    ++row;
                 } else {
                     interp(b, m, tq, b->ytmp);
                     bc_dfn_write_row(s, tq, b->ytmp, out, out_y, row++);
