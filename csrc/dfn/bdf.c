@@ -45,6 +45,7 @@
 #include <sunlinsol/sunlinsol_klu.h>
 #endif
 
+#include "condense.h"
 #include "dfn_sim_impl.h"
 
 /* Tuning, measured on PETLION's case, the 1C discharge and the 1-Hz drive profile of the benchmarks
@@ -71,9 +72,12 @@ static const double bdf_C[6] = { 0.0, 0.5, 2.0 / 9.0, 3.0 / 22.0, 12.0 / 125.0, 
 
 /* A factorised iteration matrix dF/dy + cjJ dF/dy' and its Newton rate memory. */
 typedef struct bdf_lin {
-    SUNMatrix A;
+    SUNMatrix A;           /* the full matrix, or the condensed R block (condense.h) */
     SUNLinearSolver LS;
     int own;               /* created here (else the simulator's) */
+    int cond;              /* A is the condensed block: num holds the particle factors */
+    bc_dfn_cnum num;
+    N_Vector vbR, vxR;     /* condensed right-hand side and solution */
     double cjJ;            /* c0 of the factorised matrix (0: none) */
     double ss;             /* Newton rate memory (IDA's ss) */
     double *cs;            /* then column equilibration: the solve returns cs_j * correction_j */
@@ -85,6 +89,7 @@ typedef struct bdf_lin {
 } bdf_lin;
 
 struct bc_dfn_bdf {
+    bc_dfn_cplan plan;     /* static condensation of the shells (KLU path; npart 0: none) */
     int64_t n;
     double *hist[BDF_NH];  /* accepted states, hist[0] the newest, at times th[] */
     double th[BDF_NH];
@@ -116,11 +121,16 @@ void bc_dfn_bdf_free(bc_dfn_bdf *b)
         free(b->lin[j].rs);
         free(b->lin[j].cs);
     }
-    for (int j = 0; j < 2; ++j)
+    for (int j = 0; j < 2; ++j) {
         if (b->lin[j].own) {
             if (b->lin[j].LS) SUNLinSolFree(b->lin[j].LS);
             if (b->lin[j].A) SUNMatDestroy(b->lin[j].A);
         }
+        if (b->lin[j].vbR) N_VDestroy(b->lin[j].vbR);
+        if (b->lin[j].vxR) N_VDestroy(b->lin[j].vxR);
+        bc_dfn_cnum_free(&b->lin[j].num);
+    }
+    bc_dfn_cplan_free(&b->plan);
     if (b->vdel) N_VDestroy(b->vdel);
     if (b->vres) N_VDestroy(b->vres);
     double *arr[] = { b->yp0, b->y, b->yp, b->ypred, b->hsum, b->ewt, b->mask, b->ones, b->w1, b->w2, b->w3, b->jval,
@@ -157,9 +167,41 @@ int bc_dfn_bdf_new(const bc_dfn_sim *s, bc_dfn_bdf **out, bc_err *err)
         bc_dfn_bdf_free(b);
         return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF work space");
     }
+#ifdef BC_HAVE_KLU
+#ifndef BDF_NOCOND
+    if (s->linsol == BC_DFN_LS_KLU) {
+        if (bc_dfn_cplan_build(&s->m, &s->csc, &b->plan, err) != BC_OK) {
+            bc_dfn_bdf_free(b);
+            return err->status;
+        }
+    }
+#endif
+    if (b->plan.npart > 0) {
+        const bc_dfn_cplan *P = &b->plan;
+        for (int j = 0; j < 2; ++j) {
+            bdf_lin *L = &b->lin[j];
+            L->own = 1;
+            L->cond = 1;
+            L->vbR = N_VNew_Serial((sunindextype)P->nr, s->ctx);
+            L->vxR = N_VNew_Serial((sunindextype)P->nr, s->ctx);
+            L->A = SUNSparseMatrix((sunindextype)P->nr, (sunindextype)P->nr, (sunindextype)P->nnz, CSC_MAT, s->ctx);
+            if (L->A) {
+                memcpy(SUNSparseMatrix_IndexPointers(L->A), P->colptr, ((size_t)P->nr + 1) * sizeof(sunindextype));
+                memcpy(SUNSparseMatrix_IndexValues(L->A), P->rowval, (size_t)P->nnz * sizeof(sunindextype));
+            }
+            L->LS = (L->A && L->vbR) ? SUNLinSol_KLU(L->vbR, L->A, s->ctx) : NULL;
+            if (!L->vbR || !L->vxR || !L->A || !L->LS || SUNLinSolInitialize(L->LS) != 0 ||
+                bc_dfn_cnum_alloc(P, &L->num) != 0) {
+                bc_dfn_bdf_free(b);
+                return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF linear solver");
+            }
+        }
+    }
+#endif
+    bdf_lin *ic = &b->lin[1];
+    if (b->plan.npart > 0) goto linear_done;
     b->lin[0].A = s->A;
     b->lin[0].LS = s->LS;
-    bdf_lin *ic = &b->lin[1];
     ic->own = 1;
     if (s->linsol == BC_DFN_LS_BAND) {
         int64_t mu, ml;
@@ -180,6 +222,7 @@ int bc_dfn_bdf_new(const bc_dfn_sim *s, bc_dfn_bdf **out, bc_err *err)
         bc_dfn_bdf_free(b);
         return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF linear solver");
     }
+linear_done:
     b->del = N_VGetArrayPointer(b->vdel);
     b->res = N_VGetArrayPointer(b->vres);
     bc_dfn_diff_id(&s->m, b->mask);
@@ -274,13 +317,35 @@ static void interp(const bc_dfn_bdf *b, int m, double t, double *out)
 
 /* ---------------------------------------------------------------- Newton */
 
+/* Row, then column equilibration of a CSC matrix in place (rs, cs: the factors applied). */
+static void equilibrate(const sunindextype *colptr, const sunindextype *rowval, int64_t ncol, double *val,
+                        double *rs, double *cs)
+{
+    for (int64_t i = 0; i < ncol; ++i) rs[i] = 0.0;
+    for (int64_t j = 0; j < ncol; ++j)
+        for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) {
+            double a = fabs(val[q]);
+            if (a > rs[rowval[q]]) rs[rowval[q]] = a;
+        }
+    for (int64_t i = 0; i < ncol; ++i) rs[i] = rs[i] > 0.0 ? 1.0 / rs[i] : 1.0;
+    for (int64_t j = 0; j < ncol; ++j) {
+        double cm = 0.0;
+        for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) {
+            val[q] *= rs[rowval[q]];
+            if (fabs(val[q]) > cm) cm = fabs(val[q]);
+        }
+        cs[j] = cm > 0.0 ? 1.0 / cm : 1.0;
+        for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) val[q] *= cs[j];
+    }
+}
+
 /* Iteration matrix dF/dy + c0 dF/dy' at (y, yp), factorised.  0 ok, 1 residual failure, -1 solver error. */
 static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const double *y, const double *yp)
 {
     const bc_dfn_model *m = &s->m;
     s->stats[2] += 1;
     int rc;
-    double *val = s->linsol == BC_DFN_LS_KLU ? SUNSparseMatrix_Data(L->A) : b->jval;
+    double *val = (s->linsol == BC_DFN_LS_KLU && !L->cond) ? SUNSparseMatrix_Data(L->A) : b->jval;
     if (s->analytic) {
         rc = bc_dfn_jac_analytic(m, &s->csc, s->mode, s->value, c0, y, val) == 0 ? 0 : -1;
     } else {
@@ -297,21 +362,16 @@ static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, con
         if (rc != 0) return 1;
     }
     if (rc != 0) return -1;
-    for (int64_t i = 0; i < m->n; ++i) L->rs[i] = 0.0;
-    for (int64_t j = 0; j < s->csc.n; ++j)
-        for (sunindextype q = s->csc.colptr[j]; q < s->csc.colptr[j + 1]; ++q) {
-            double a = fabs(val[q]);
-            if (a > L->rs[s->csc.rowval[q]]) L->rs[s->csc.rowval[q]] = a;
+    if (L->cond) {
+        if (bc_dfn_condense(&b->plan, val, &L->num) != 0) {
+            L->cjJ = 0.0;
+            return 1;
         }
-    for (int64_t i = 0; i < m->n; ++i) L->rs[i] = L->rs[i] > 0.0 ? 1.0 / L->rs[i] : 1.0;
-    for (int64_t j = 0; j < s->csc.n; ++j) {
-        double cm = 0.0;
-        for (sunindextype q = s->csc.colptr[j]; q < s->csc.colptr[j + 1]; ++q) {
-            val[q] *= L->rs[s->csc.rowval[q]];
-            if (fabs(val[q]) > cm) cm = fabs(val[q]);
-        }
-        L->cs[j] = cm > 0.0 ? 1.0 / cm : 1.0;
-        for (sunindextype q = s->csc.colptr[j]; q < s->csc.colptr[j + 1]; ++q) val[q] *= L->cs[j];
+        double *rv = SUNSparseMatrix_Data(L->A);
+        memcpy(rv, L->num.val, (size_t)b->plan.nnz * sizeof(double));
+        equilibrate(b->plan.colptr, b->plan.rowval, b->plan.nr, rv, L->rs, L->cs);
+    } else {
+        equilibrate(s->csc.colptr, s->csc.rowval, s->csc.n, val, L->rs, L->cs);
     }
     if (s->linsol == BC_DFN_LS_BAND) {
         SUNMatZero(L->A);
@@ -328,6 +388,26 @@ static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, con
     L->cjJ = c0;
     L->ss = 20.0;
     if (L == &b->lin[0]) b->nsetup = 0;
+    return 0;
+}
+
+/* del = M^-1 res with the factorised (equilibrated, possibly condensed) matrix of L. */
+static int lin_solve(bc_dfn_bdf *b, bdf_lin *L)
+{
+    const int64_t n = b->n;
+    if (L->cond) {
+        const int64_t nr = b->plan.nr;
+        double *bR = N_VGetArrayPointer(L->vbR), *xR = N_VGetArrayPointer(L->vxR);
+        bc_dfn_condense_rhs(&b->plan, &L->num, b->res, bR);
+        for (int64_t i = 0; i < nr; ++i) bR[i] *= L->rs[i];
+        if (SUNLinSolSolve(L->LS, L->A, L->vxR, L->vbR, 0.0) != 0) return 1;
+        for (int64_t i = 0; i < nr; ++i) xR[i] *= L->cs[i];
+        bc_dfn_expand(&b->plan, &L->num, xR, b->del);
+        return 0;
+    }
+    for (int64_t i = 0; i < n; ++i) b->res[i] *= L->rs[i];
+    if (SUNLinSolSolve(L->LS, L->A, b->vdel, b->vres, 0.0) != 0) return 1;
+    for (int64_t i = 0; i < n; ++i) b->del[i] *= L->cs[i];
     return 0;
 }
 
@@ -349,10 +429,9 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
         if (bc_dfn_residual(&s->m, y, yp, s->mode, s->value, b->res) != 0) return 1;
         for (int64_t i = 0; i < n; ++i) {
             if (!isfinite(b->res[i])) return 1;
-            b->res[i] *= -L->rs[i];
+            b->res[i] = -b->res[i];
         }
-        if (SUNLinSolSolve(L->LS, L->A, b->vdel, b->vres, 0.0) != 0) return 1;
-        for (int64_t i = 0; i < n; ++i) b->del[i] *= L->cs[i];
+        if (lin_solve(b, L) != 0) return 1;
         if (scale != 1.0)
             for (int64_t i = 0; i < n; ++i) b->del[i] *= scale;
         for (int64_t i = 0; i < n; ++i) y[i] += b->del[i];

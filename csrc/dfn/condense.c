@@ -1,0 +1,312 @@
+/*
+ * condense.c -- static condensation of the particle shells (see condense.h for the algebra).
+ */
+#include <stdlib.h>
+#include <string.h>
+
+#include "condense.h"
+
+#define CMAXC 8  /* distinct R columns one particle's shells may touch */
+
+void bc_dfn_cplan_free(bc_dfn_cplan *p)
+{
+    void *arr[] = { p->red, p->p0, p->pn, p->colptr, p->rowval, p->qmap, p->qlo, p->qdi, p->qup, p->ncol, p->colr,
+                    p->prent_ptr, p->prent_shell, p->prent_slot, p->prent_q, p->rpent_ptr, p->rpent_row,
+                    p->rpent_shell, p->rpent_q, p->rpent_fill };
+    for (size_t k = 0; k < sizeof arr / sizeof arr[0]; ++k) free(arr[k]);
+    memset(p, 0, sizeof *p);
+}
+
+void bc_dfn_cnum_free(bc_dfn_cnum *num)
+{
+    free(num->tl);
+    free(num->td);
+    free(num->tu);
+    free(num->X);
+    free(num->rpval);
+    free(num->val);
+    free(num->w);
+    memset(num, 0, sizeof *num);
+}
+
+int bc_dfn_cnum_alloc(const bc_dfn_cplan *p, bc_dfn_cnum *num)
+{
+    memset(num, 0, sizeof *num);
+    const size_t n = (size_t)p->n;
+    num->tl = (double *)calloc(n, sizeof(double));
+    num->td = (double *)calloc(n, sizeof(double));
+    num->tu = (double *)calloc(n, sizeof(double));
+    num->X = (double *)calloc(n * (size_t)p->maxc, sizeof(double));
+    num->rpval = (double *)calloc((size_t)(p->rpent_ptr[p->npart] > 0 ? p->rpent_ptr[p->npart] : 1), sizeof(double));
+    num->val = (double *)calloc((size_t)(p->nnz > 0 ? p->nnz : 1), sizeof(double));
+    num->w = (double *)calloc(n, sizeof(double));
+    if (!num->tl || !num->td || !num->tu || !num->X || !num->rpval || !num->val || !num->w) {
+        bc_dfn_cnum_free(num);
+        return -1;
+    }
+    return 0;
+}
+
+typedef struct { int64_t col, row; } pair_t;
+
+static int cmp_pair(const void *a, const void *b)
+{
+    const pair_t *x = (const pair_t *)a, *y = (const pair_t *)b;
+    if (x->col != y->col) return x->col < y->col ? -1 : 1;
+    return (x->row > y->row) - (x->row < y->row);
+}
+
+/* Reduced CSC position of (row, col), or -1. */
+static int64_t rpos(const bc_dfn_cplan *p, int64_t row, int64_t col)
+{
+    sunindextype lo = p->colptr[col], hi = p->colptr[col + 1];
+    while (lo < hi) {
+        sunindextype mid = lo + (hi - lo) / 2;
+        if (p->rowval[mid] < row) lo = mid + 1;
+        else hi = mid;
+    }
+    return (lo < p->colptr[col + 1] && p->rowval[lo] == row) ? (int64_t)lo : -1;
+}
+
+int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cplan *p, bc_err *err)
+{
+    memset(p, 0, sizeof *p);
+    const int64_t n = m->n, nnz = csc->nnz;
+    int64_t *part = NULL, *prcount = NULL, *rpcount = NULL;
+    pair_t *pairs = NULL;
+    p->n = n;
+    p->nnz_full = nnz;
+    p->npart = m->nn + m->np;
+    p->maxc = CMAXC;
+    p->red = (int64_t *)malloc((size_t)n * sizeof(int64_t));
+    part = (int64_t *)malloc((size_t)n * sizeof(int64_t));
+    p->p0 = (int64_t *)malloc((size_t)p->npart * sizeof(int64_t));
+    p->pn = (int *)malloc((size_t)p->npart * sizeof(int));
+    p->qmap = (int64_t *)malloc((size_t)nnz * sizeof(int64_t));
+    p->qlo = (int64_t *)malloc((size_t)n * sizeof(int64_t));
+    p->qdi = (int64_t *)malloc((size_t)n * sizeof(int64_t));
+    p->qup = (int64_t *)malloc((size_t)n * sizeof(int64_t));
+    p->ncol = (int *)calloc((size_t)p->npart, sizeof(int));
+    p->colr = (int64_t *)malloc((size_t)p->npart * CMAXC * sizeof(int64_t));
+    p->prent_ptr = (int64_t *)calloc((size_t)p->npart + 1, sizeof(int64_t));
+    p->rpent_ptr = (int64_t *)calloc((size_t)p->npart + 1, sizeof(int64_t));
+    prcount = (int64_t *)calloc((size_t)p->npart + 1, sizeof(int64_t));
+    rpcount = (int64_t *)calloc((size_t)p->npart + 1, sizeof(int64_t));
+    if (!p->red || !part || !p->p0 || !p->pn || !p->qmap || !p->qlo || !p->qdi || !p->qup || !p->ncol || !p->colr ||
+        !p->prent_ptr || !p->rpent_ptr || !prcount || !rpcount)
+        goto nomem;
+    for (int64_t i = 0; i < n; ++i) {
+        part[i] = -1;
+        p->qlo[i] = p->qdi[i] = p->qup[i] = -1;
+    }
+    int k = 0;
+    p->maxn = 0;
+    for (int ix = 0; ix < m->nx; ++ix) {
+        int r = bc_dfn_region(m, ix);
+        if (r == 1) continue;
+        int nrk = r == 0 ? m->nr_n : m->nr_p;
+        p->p0[k] = bc_dfn_i_cs(m, ix, 0);
+        p->pn[k] = nrk;
+        if (nrk > p->maxn) p->maxn = nrk;
+        for (int i = 0; i < nrk; ++i) part[p->p0[k] + i] = k;
+        ++k;
+    }
+    int64_t nr = 0;
+    for (int64_t i = 0; i < n; ++i) p->red[i] = part[i] < 0 ? nr++ : -1;
+    p->nr = nr;
+    /* pass 1: classify the entries, count couplings per particle */
+    int ok = 1;
+    int64_t nrr = 0;
+    for (int64_t j = 0; j < n && ok; ++j)
+        for (sunindextype q = csc->colptr[j]; q < csc->colptr[j + 1]; ++q) {
+            int64_t r = csc->rowval[q];
+            p->qmap[q] = -1;
+            if (part[r] < 0 && part[j] < 0) {
+                ++nrr;
+            } else if (part[r] >= 0 && part[j] >= 0) {
+                if (part[r] != part[j] || r - j > 1 || j - r > 1) ok = 0;  /* not tridiagonal per particle */
+                else if (j == r - 1) p->qlo[r] = q;
+                else if (j == r) p->qdi[r] = q;
+                else p->qup[r] = q;
+            } else if (part[r] >= 0) {
+                int pk = (int)part[r], slot = -1;
+                for (int s2 = 0; s2 < p->ncol[pk]; ++s2)
+                    if (p->colr[pk * CMAXC + s2] == p->red[j]) slot = s2;
+                if (slot < 0) {
+                    if (p->ncol[pk] == CMAXC) { ok = 0; break; }
+                    p->colr[pk * CMAXC + p->ncol[pk]++] = p->red[j];
+                }
+                prcount[pk + 1] += 1;
+            } else {
+                rpcount[part[j] + 1] += 1;
+            }
+        }
+    for (int64_t i = 0; i < n && ok; ++i)
+        if (part[i] >= 0 && p->qdi[i] < 0) ok = 0;
+    if (!ok) {  /* the structure is not the one condensation assumes: the caller keeps the full matrix */
+        free(part);
+        free(prcount);
+        free(rpcount);
+        bc_dfn_cplan_free(p);
+        return BC_OK;
+    }
+    for (int pk = 0; pk < p->npart; ++pk) {
+        p->prent_ptr[pk + 1] = p->prent_ptr[pk] + prcount[pk + 1];
+        p->rpent_ptr[pk + 1] = p->rpent_ptr[pk] + rpcount[pk + 1];
+    }
+    const int64_t npr = p->prent_ptr[p->npart], nrp = p->rpent_ptr[p->npart];
+    p->prent_shell = (int64_t *)malloc((size_t)(npr ? npr : 1) * sizeof(int64_t));
+    p->prent_slot = (int64_t *)malloc((size_t)(npr ? npr : 1) * sizeof(int64_t));
+    p->prent_q = (int64_t *)malloc((size_t)(npr ? npr : 1) * sizeof(int64_t));
+    p->rpent_row = (int64_t *)malloc((size_t)(nrp ? nrp : 1) * sizeof(int64_t));
+    p->rpent_shell = (int64_t *)malloc((size_t)(nrp ? nrp : 1) * sizeof(int64_t));
+    p->rpent_q = (int64_t *)malloc((size_t)(nrp ? nrp : 1) * sizeof(int64_t));
+    p->rpent_fill = (int64_t *)malloc((size_t)(nrp ? nrp : 1) * CMAXC * sizeof(int64_t));
+    const int64_t npairs = nrr + nrp * CMAXC;
+    pairs = (pair_t *)malloc((size_t)(npairs ? npairs : 1) * sizeof(pair_t));
+    if (!p->prent_shell || !p->prent_slot || !p->prent_q || !p->rpent_row || !p->rpent_shell || !p->rpent_q ||
+        !p->rpent_fill || !pairs)
+        goto nomem;
+    /* pass 2: fill the coupling lists and the reduced pattern (R x R entries and the Schur fill) */
+    for (int pk = 0; pk < p->npart; ++pk) prcount[pk] = rpcount[pk] = 0;
+    int64_t np_ = 0;
+    for (int64_t j = 0; j < n; ++j)
+        for (sunindextype q = csc->colptr[j]; q < csc->colptr[j + 1]; ++q) {
+            int64_t r = csc->rowval[q];
+            if (part[r] < 0 && part[j] < 0) {
+                pairs[np_++] = (pair_t){ p->red[j], p->red[r] };
+            } else if (part[r] >= 0 && part[j] < 0) {
+                int pk = (int)part[r];
+                int64_t e = p->prent_ptr[pk] + prcount[pk]++;
+                int slot = 0;
+                while (p->colr[pk * CMAXC + slot] != p->red[j]) ++slot;
+                p->prent_shell[e] = r;
+                p->prent_slot[e] = slot;
+                p->prent_q[e] = q;
+            } else if (part[r] < 0 && part[j] >= 0) {
+                int pk = (int)part[j];
+                int64_t e = p->rpent_ptr[pk] + rpcount[pk]++;
+                p->rpent_row[e] = p->red[r];
+                p->rpent_shell[e] = j;
+                p->rpent_q[e] = q;
+                for (int s2 = 0; s2 < p->ncol[pk]; ++s2) pairs[np_++] = (pair_t){ p->colr[pk * CMAXC + s2], p->red[r] };
+            }
+        }
+    qsort(pairs, (size_t)np_, sizeof(pair_t), cmp_pair);
+    int64_t u = 0;
+    for (int64_t i = 0; i < np_; ++i)
+        if (u == 0 || pairs[i].col != pairs[u - 1].col || pairs[i].row != pairs[u - 1].row) pairs[u++] = pairs[i];
+    p->nnz = u;
+    p->colptr = (sunindextype *)calloc((size_t)nr + 1, sizeof(sunindextype));
+    p->rowval = (sunindextype *)malloc((size_t)(u ? u : 1) * sizeof(sunindextype));
+    if (!p->colptr || !p->rowval) goto nomem;
+    for (int64_t i = 0; i < u; ++i) {
+        p->rowval[i] = (sunindextype)pairs[i].row;
+        p->colptr[pairs[i].col + 1] += 1;
+    }
+    for (int64_t c = 0; c < nr; ++c) p->colptr[c + 1] += p->colptr[c];
+    for (int64_t j = 0; j < n; ++j)
+        for (sunindextype q = csc->colptr[j]; q < csc->colptr[j + 1]; ++q) {
+            int64_t r = csc->rowval[q];
+            if (part[r] < 0 && part[j] < 0) p->qmap[q] = rpos(p, p->red[r], p->red[j]);
+        }
+    for (int pk = 0; pk < p->npart; ++pk)
+        for (int64_t e = p->rpent_ptr[pk]; e < p->rpent_ptr[pk + 1]; ++e)
+            for (int s2 = 0; s2 < p->ncol[pk]; ++s2)
+                p->rpent_fill[e * CMAXC + s2] = rpos(p, p->rpent_row[e], p->colr[pk * CMAXC + s2]);
+    free(pairs);
+    free(part);
+    free(prcount);
+    free(rpcount);
+    return BC_OK;
+nomem:
+    free(pairs);
+    free(part);
+    free(prcount);
+    free(rpcount);
+    bc_dfn_cplan_free(p);
+    return bc_fail(err, BC_ENOMEM, "cannot allocate the condensation plan");
+}
+
+/* Thomas solve in place on the shells of particle k (factors in num). */
+static void thomas(const bc_dfn_cplan *p, const bc_dfn_cnum *num, int k, double *x, int64_t stride)
+{
+    const int64_t a = p->p0[k];
+    const int nk = p->pn[k];
+    x[0] *= num->td[a];
+    for (int i = 1; i < nk; ++i) x[i * stride] = (x[i * stride] - num->tl[a + i] * x[(i - 1) * stride]) * num->td[a + i];
+    for (int i = nk - 2; i >= 0; --i) x[i * stride] -= num->tu[a + i] * x[(i + 1) * stride];
+}
+
+int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
+{
+    const int C = p->maxc;
+    memset(num->val, 0, (size_t)p->nnz * sizeof(double));
+    for (int64_t q = 0; q < p->nnz_full; ++q)
+        if (p->qmap[q] >= 0) num->val[p->qmap[q]] += fv[q];
+    for (int k = 0; k < p->npart; ++k) {
+        const int64_t a = p->p0[k];
+        const int nk = p->pn[k];
+        /* factor the tridiagonal block: td = 1 / pivot, tu = modified super-diagonal */
+        double piv = fv[p->qdi[a]];
+        if (piv == 0.0) return 1;
+        num->td[a] = 1.0 / piv;
+        num->tl[a] = 0.0;
+        for (int i = 0; i < nk; ++i) {
+            int64_t g = a + i;
+            double up = (i + 1 < nk && p->qup[g] >= 0) ? fv[p->qup[g]] : 0.0;
+            if (i > 0) {
+                double lo = p->qlo[g] >= 0 ? fv[p->qlo[g]] : 0.0;
+                piv = fv[p->qdi[g]] - lo * num->tu[g - 1];
+                if (piv == 0.0) return 1;
+                num->tl[g] = lo;
+                num->td[g] = 1.0 / piv;
+            }
+            num->tu[g] = up * num->td[g];
+        }
+        /* X = A_PP^-1 A_PR, slot by slot */
+        double *X = num->X + a * C;
+        memset(X, 0, (size_t)nk * C * sizeof(double));
+        for (int64_t e = p->prent_ptr[k]; e < p->prent_ptr[k + 1]; ++e)
+            X[(p->prent_shell[e] - a) * C + p->prent_slot[e]] += fv[p->prent_q[e]];
+        for (int s2 = 0; s2 < p->ncol[k]; ++s2) thomas(p, num, k, X + s2, C);
+        /* Schur fill: S[r, c_m] -= A_RP[r, i] X[i, m] */
+        for (int64_t e = p->rpent_ptr[k]; e < p->rpent_ptr[k + 1]; ++e) {
+            double v = fv[p->rpent_q[e]];
+            num->rpval[e] = v;
+            const double *xi = X + (p->rpent_shell[e] - a) * C;
+            for (int s2 = 0; s2 < p->ncol[k]; ++s2) num->val[p->rpent_fill[e * C + s2]] -= v * xi[s2];
+        }
+    }
+    return 0;
+}
+
+void bc_dfn_condense_rhs(const bc_dfn_cplan *p, bc_dfn_cnum *num, const double *b, double *bR)
+{
+    for (int64_t i = 0; i < p->n; ++i) {
+        if (p->red[i] >= 0) bR[p->red[i]] = b[i];
+        else num->w[i] = b[i];
+    }
+    for (int k = 0; k < p->npart; ++k) {
+        thomas(p, num, k, num->w + p->p0[k], 1);
+        for (int64_t e = p->rpent_ptr[k]; e < p->rpent_ptr[k + 1]; ++e)
+            bR[p->rpent_row[e]] -= num->rpval[e] * num->w[p->rpent_shell[e]];
+    }
+}
+
+void bc_dfn_expand(const bc_dfn_cplan *p, const bc_dfn_cnum *num, const double *xR, double *x)
+{
+    const int C = p->maxc;
+    for (int64_t i = 0; i < p->n; ++i)
+        if (p->red[i] >= 0) x[i] = xR[p->red[i]];
+    for (int k = 0; k < p->npart; ++k) {
+        const int64_t a = p->p0[k];
+        const int64_t *cols = p->colr + (int64_t)k * C;
+        for (int i = 0; i < p->pn[k]; ++i) {
+            const double *xi = num->X + (a + i) * C;
+            double v = num->w[a + i];
+            for (int s2 = 0; s2 < p->ncol[k]; ++s2) v -= xi[s2] * xR[cols[s2]];
+            x[a + i] = v;
+        }
+    }
+}

@@ -1,0 +1,82 @@
+/*
+ * condense.h -- static condensation of the particle shells out of the DFN iteration matrix.
+ *
+ * Unknowns split into S (the solid-concentration shells, 2/3 to 4/5 of all unknowns) and R (the
+ * rest).  Each particle's shells couple only to each other (a tridiagonal block A_PP: spherical
+ * diffusion) and, through the surface flux and the surface concentration, to a few R unknowns of
+ * their node (A_PR: outer shell row x {J, phi1, phi2, delta}; A_RP: kinetic row x outer shell).  So
+ *
+ *   [A_SS A_SR] [dS]   [b_S]        S_R = A_RR - sum_P A_RP A_PP^-1 A_PR   (Schur complement)
+ *   [A_RS A_RR] [dR] = [b_R]   ==>  S_R dR = b_R - sum_P A_RP A_PP^-1 b_P,
+ *                                   dP = A_PP^-1 (b_P - A_PR dR)  per particle,
+ *
+ * with one Thomas solve per particle and KLU only on the R block (its pattern, plus the Schur
+ * fill, fixed at set-up).  The structure is checked on the actual pattern when the plan is built;
+ * where it does not hold the caller keeps the full matrix.
+ */
+#ifndef BC_DFN_CONDENSE_H
+#define BC_DFN_CONDENSE_H
+
+#include <stdint.h>
+
+#include <sundials/sundials_types.h>
+
+#include "bc_status.h"
+#include "dfn_model.h"
+#include "jac_sparse.h"
+
+/* The symbolic part: partition, reduced pattern and the maps (shared by all matrices). */
+typedef struct bc_dfn_cplan {
+    int64_t n, nr;                 /* full size, reduced size */
+    int64_t *red;                  /* full index -> reduced index, -1 for shells */
+    int npart;
+    int64_t *p0;                   /* first shell (full index) of particle k */
+    int *pn;                       /* shells of particle k */
+    int maxn;                      /* largest pn */
+    /* reduced CSC pattern */
+    sunindextype *colptr, *rowval;
+    int64_t nnz;
+    int64_t *qmap;                 /* full CSC position -> reduced position (-1 unless an R x R entry) */
+    int64_t nnz_full;
+    /* A_PP: full CSC positions of sub/diag/super entries of shell i of particle k (-1: none) */
+    int64_t *qlo, *qdi, *qup;      /* indexed by full shell index */
+    /* A_PR: per particle, its distinct R columns (reduced index) and the entries (shell, column slot, q) */
+    int *ncol;                     /* per particle */
+    int64_t *colr;                 /* [k * maxc + m] reduced column */
+    int maxc;
+    int64_t *prent_ptr;            /* per particle: entries prent[prent_ptr[k] .. prent_ptr[k+1]) */
+    int64_t *prent_shell, *prent_slot, *prent_q;
+    /* A_RP: per particle entries (reduced row, shell, q) and, per entry and slot, the reduced position
+     * of the Schur fill (row, colr[slot]) */
+    int64_t *rpent_ptr;
+    int64_t *rpent_row, *rpent_shell, *rpent_q, *rpent_fill;  /* fill: [e * maxc + m] */
+} bc_dfn_cplan;
+
+/* The numeric part of one matrix: Thomas factors, X = A_PP^-1 A_PR, A_RP values, reduced values. */
+typedef struct bc_dfn_cnum {
+    double *tl, *td, *tu;          /* per full shell index: Thomas sub, inverse pivot, modified super */
+    double *X;                     /* per full shell index: maxc slots */
+    double *rpval;                 /* A_RP values per entry */
+    double *val;                   /* reduced CSC values (before equilibration) */
+    double *w;                     /* work, length n */
+} bc_dfn_cnum;
+
+/* Build the plan from the full pattern; BC_OK with plan->npart = 0 means "structure not as
+ * expected: do not condense". */
+int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cplan *plan, bc_err *err);
+void bc_dfn_cplan_free(bc_dfn_cplan *plan);
+int bc_dfn_cnum_alloc(const bc_dfn_cplan *plan, bc_dfn_cnum *num);
+void bc_dfn_cnum_free(bc_dfn_cnum *num);
+
+/* From the full CSC values: factor the particle blocks and form the reduced values num->val.
+ * Returns 0, or 1 when a particle block is singular. */
+int bc_dfn_condense(const bc_dfn_cplan *plan, const double *fullval, bc_dfn_cnum *num);
+
+/* Right-hand side of the reduced system from the full b (length n): writes bR (length nr) and
+ * keeps the particle solutions A_PP^-1 b_P in num->w. */
+void bc_dfn_condense_rhs(const bc_dfn_cplan *plan, bc_dfn_cnum *num, const double *b, double *bR);
+
+/* Full solution x (length n) from the reduced solution xR (length nr). */
+void bc_dfn_expand(const bc_dfn_cplan *plan, const bc_dfn_cnum *num, const double *xR, double *x);
+
+#endif /* BC_DFN_CONDENSE_H */
