@@ -10,7 +10,7 @@
 
 void bc_dfn_cplan_free(bc_dfn_cplan *p)
 {
-    void *arr[] = { p->red, p->p0, p->pn, p->colptr, p->rowval, p->qmap, p->qlo, p->qdi, p->qup, p->ncol, p->colr,
+    void *arr[] = { p->red, p->rinv, p->p0, p->pn, p->colptr, p->rowval, p->qmap, p->qlo, p->qdi, p->qup, p->ncol, p->colr,
                     p->prent_ptr, p->prent_shell, p->prent_slot, p->prent_q, p->rpent_ptr, p->rpent_row,
                     p->rpent_shell, p->rpent_q, p->rpent_fill };
     for (size_t k = 0; k < sizeof arr / sizeof arr[0]; ++k) free(arr[k]);
@@ -114,6 +114,10 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
     int64_t nr = 0;
     for (int64_t i = 0; i < n; ++i) p->red[i] = part[i] < 0 ? nr++ : -1;
     p->nr = nr;
+    p->rinv = (int64_t *)malloc((size_t)(nr ? nr : 1) * sizeof(int64_t));
+    if (!p->rinv) goto nomem;
+    for (int64_t i = 0; i < n; ++i)
+        if (p->red[i] >= 0) p->rinv[p->red[i]] = i;
     /* pass 1: classify the entries, count couplings per particle */
     int ok = 1;
     int64_t nrr = 0;
@@ -283,12 +287,17 @@ int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
 
 void bc_dfn_condense_rhs(const bc_dfn_cplan *p, bc_dfn_cnum *num, const double *b, double *bR)
 {
-    for (int64_t i = 0; i < p->n; ++i) {
-        if (p->red[i] >= 0) bR[p->red[i]] = b[i];
-        else num->w[i] = b[i];
-    }
+    const int64_t *rinv = p->rinv;
+    for (int64_t k = 0; k < p->nr; ++k) bR[k] = b[rinv[k]];
     for (int k = 0; k < p->npart; ++k) {
-        thomas(p, num, k, num->w + p->p0[k], 1);
+        const int64_t a = p->p0[k];
+        const int nk = p->pn[k];
+        double *w = num->w + a;
+        const double *tl = num->tl + a, *td = num->td + a, *tu = num->tu + a, *bb = b + a;
+        /* Thomas, forward and back, on b's shells of this particle */
+        w[0] = bb[0] * td[0];
+        for (int i = 1; i < nk; ++i) w[i] = (bb[i] - tl[i] * w[i - 1]) * td[i];
+        for (int i = nk - 2; i >= 0; --i) w[i] -= tu[i] * w[i + 1];
         for (int64_t e = p->rpent_ptr[k]; e < p->rpent_ptr[k + 1]; ++e)
             bR[p->rpent_row[e]] -= num->rpval[e] * num->w[p->rpent_shell[e]];
     }
@@ -297,16 +306,20 @@ void bc_dfn_condense_rhs(const bc_dfn_cplan *p, bc_dfn_cnum *num, const double *
 void bc_dfn_expand(const bc_dfn_cplan *p, const bc_dfn_cnum *num, const double *xR, double *x)
 {
     const int C = p->maxc;
-    for (int64_t i = 0; i < p->n; ++i)
-        if (p->red[i] >= 0) x[i] = xR[p->red[i]];
+    const int64_t *rinv = p->rinv;
+    for (int64_t k = 0; k < p->nr; ++k) x[rinv[k]] = xR[k];
     for (int k = 0; k < p->npart; ++k) {
         const int64_t a = p->p0[k];
         const int64_t *cols = p->colr + (int64_t)k * C;
+        const int nc = p->ncol[k];
+        double xc[CMAXC];
+        for (int s2 = 0; s2 < nc; ++s2) xc[s2] = xR[cols[s2]];
+        const double *X = num->X + a * C, *w = num->w + a;
+        double *xo = x + a;
         for (int i = 0; i < p->pn[k]; ++i) {
-            const double *xi = num->X + (a + i) * C;
-            double v = num->w[a + i];
-            for (int s2 = 0; s2 < p->ncol[k]; ++s2) v -= xi[s2] * xR[cols[s2]];
-            x[a + i] = v;
+            double v = w[i];
+            for (int s2 = 0; s2 < nc; ++s2) v -= X[i * C + s2] * xc[s2];
+            xo[i] = v;
         }
     }
 }

@@ -29,6 +29,7 @@
 typedef struct bc_dfn_cplan {
     int64_t n, nr;                 /* full size, reduced size */
     int64_t *red;                  /* full index -> reduced index, -1 for shells */
+    int64_t *rinv;                 /* reduced index -> full index */
     int npart;
     int64_t *p0;                   /* first shell (full index) of particle k */
     int *pn;                       /* shells of particle k */

@@ -29,7 +29,10 @@ double bc_ocp_neg(double x)
 
 double bc_ocp_pos(double y)
 {
-    return 3.4077 - 0.020269 * y + 0.5 * exp(-150.0 * y) - 0.9 * exp(-30.0 * (1.0 - y));
+    /* for y > 0.26 the exp(-150 y) term is below 6e-18, under half an ulp of the sum (~2e-16):
+     * adding it cannot change the result, so it is skipped (bit-identical; one exp per call) */
+    double lo = y > 0.26 ? 0.0 : 0.5 * exp(-150.0 * y);
+    return 3.4077 - 0.020269 * y + lo - 0.9 * exp(-30.0 * (1.0 - y));
 }
 
 double bc_kappa_e(double c, double T)
