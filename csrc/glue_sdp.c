@@ -9,7 +9,8 @@
  *                nthreads)
  *                                                                 -> (J, iters, resid)
  * grids3 is the tuple (omega_e, v, soc).  The Python class validates everything; this glue re-checks
- * shapes, indptr, cells and positions (O(nnz), cheap beside a sweep) so that no call reads out of bounds.
+ * shapes and indptr (O(states)), and the kernels check every cell and position before they read it,
+ * so that no call reads out of bounds.
  */
 #include "glue_common.h"
 #include "sdp.h"
@@ -52,7 +53,7 @@ static int sdp_grids(PyObject *grids, sdp_arrays *a, bc_sdp_problem *pb)
 
 /* Fill and check the whole problem (grids, CSR structure, cells, chain). */
 static int sdp_problem_from(PyObject *grids, Py_ssize_t na, PyObject *indptr, PyObject *controls, PyObject *base,
-                            PyObject *t, PyObject *P, PyObject *p_off, int full, sdp_arrays *a, bc_sdp_problem *pb)
+                            PyObject *t, PyObject *P, PyObject *p_off, int level, sdp_arrays *a, bc_sdp_problem *pb)
 {
     memset(a, 0, sizeof *a);
     memset(pb, 0, sizeof *pb);
@@ -97,7 +98,7 @@ static int sdp_problem_from(PyObject *grids, Py_ssize_t na, PyObject *indptr, Py
     pb->p_off = (const double *)PyArray_DATA(a->p_off);
     bc_err err;
     bc_err_clear(&err);
-    if (bc_sdp_check(pb, nnz, full, &err) != BC_OK) {
+    if (bc_sdp_check(pb, nnz, level, &err) != BC_OK) {
         PyErr_SetString(PyExc_ValueError, err.msg);
         return -1;
     }
@@ -156,7 +157,7 @@ static PyObject *py_sdp_reachable(PyObject *module, PyObject *args)
     sdp_arrays a;
     bc_sdp_problem pb;
     PyArrayObject *reach = NULL;
-    if (sdp_problem_from(grids, na, indptr, Py_None, base, t, P, p_off, 1, &a, &pb) < 0) goto fail;
+    if (sdp_problem_from(grids, na, indptr, Py_None, base, t, P, p_off, BC_SDP_CHECK_FULL, &a, &pb) < 0) goto fail;
     npy_intp S = (npy_intp)bc_sdp_nstates(&pb);
     reach = (PyArrayObject *)PyArray_SimpleNew(1, &S, NPY_UINT8);
     if (reach == NULL) goto fail;
@@ -227,7 +228,7 @@ static PyObject *py_sdp_improve(PyObject *module, PyObject *args)
         PyErr_SetString(PyExc_TypeError, "controls: required");
         return NULL;
     }
-    if (sdp_problem_from(grids, na, indptr, controls, base, t, P, p_off, 0, &a, &pb) < 0) goto fail;
+    if (sdp_problem_from(grids, na, indptr, controls, base, t, P, p_off, BC_SDP_CHECK_CSR, &a, &pb) < 0) goto fail;
     pb.empty_cost = empty_cost;
     npy_intp S = (npy_intp)bc_sdp_nstates(&pb), nnz = (npy_intp)bc_sdp_nnz(&pb);
     if (fill_obj != Py_None) {
@@ -281,7 +282,7 @@ static PyObject *py_sdp_evaluate(PyObject *module, PyObject *args)
     sdp_arrays a;
     bc_sdp_problem pb;
     PyArrayObject *g = NULL, *pos = NULL, *J0 = NULL, *J = NULL, *fill = NULL;
-    if (sdp_problem_from(grids, na, indptr, controls, base, t, P, p_off, 0, &a, &pb) < 0) goto fail;
+    if (sdp_problem_from(grids, na, indptr, controls, base, t, P, p_off, BC_SDP_CHECK_CSR, &a, &pb) < 0) goto fail;
     pb.empty_cost = empty_cost;
     npy_intp S = (npy_intp)bc_sdp_nstates(&pb), nnz = (npy_intp)bc_sdp_nnz(&pb);
     if (fill_obj != Py_None) {

@@ -31,8 +31,10 @@
  */
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
 #define SDP_HOT __attribute__((target_clones("avx2", "default")))
+#define SDP_HOT_FMA __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), optimize("fp-contract=fast")))
 #else
 #define SDP_HOT
+#define SDP_HOT_FMA
 #endif
 
 #define SDP_PREFETCH 64   /* pairs ahead: the pair arrays stream from memory */
@@ -125,7 +127,7 @@ fail:
     return err->status;
 }
 
-int bc_sdp_check(const bc_sdp_problem *pb, int64_t nnz, int full, bc_err *err)
+int bc_sdp_check(const bc_sdp_problem *pb, int64_t nnz, int level, bc_err *err)
 {
     const int64_t S = bc_sdp_nstates(pb);
     if (pb->nw < 2 || pb->nv < 2 || pb->ns < 2 || pb->na < 1)
@@ -138,13 +140,14 @@ int bc_sdp_check(const bc_sdp_problem *pb, int64_t nnz, int full, bc_err *err)
     if (pb->indptr[S] != nnz)
         return bc_fail(err, BC_EVALUE, "indptr: ends at %lld but there are %lld pairs", (long long)pb->indptr[S],
                        (long long)nnz);
+    if (level < BC_SDP_CHECK_CELLS) return BC_OK;
     const int64_t sw = sdp_stride_w(pb), sv = sdp_stride_v(pb);
     /* memory safety: every corner base + {0,1}*sw + {0,1}*sv + {0,1} lies inside the grid */
     const int64_t hi = bc_sdp_ngrid3(pb) - 1 - sw - sv - 1;
     for (int64_t k = 0; k < nnz; ++k) {
         if (pb->base[k] < 0 || pb->base[k] > hi)
             return bc_fail(err, BC_EVALUE, "base: pair %lld has no cell on the grid", (long long)k);
-        if (!full) continue;
+        if (level < BC_SDP_CHECK_FULL) continue;
         for (int d = 0; d < 3; ++d) {
             const double td = pb->t[3 * k + d];
             if (!(td >= 0.0 && td <= 1.0))
@@ -227,77 +230,102 @@ fail:
 
 /* ---- policy improvement ------------------------------------------------------------------ */
 
+/*
+ * Improvement works one vehicle speed iv at a time: the states (., iv, ., .) use only the chain's
+ * rows r = iv*na + ia, so each worker contracts those na rows into a block
+ *     Hb[ia, g] = sum_a' P[iv, ia, a'] J[g, a']      (na x G values, ~1.3 MB on the default grid)
+ * that stays in L2 while the states of that speed read it; each pair then costs one trilinear
+ * interpolation of Hb[ia(s), .].  The speeds are dealt to the workers from both ends (0, nv-1, 1,
+ * ...) so that each contiguous share mixes slow and fast speeds (their pair counts differ).
+ */
 typedef struct {
     const bc_sdp_problem *pb;
     const double *g;
-    const double *J;
-    double *Jt;         /* J transposed to (na, G) */
-    double *H;
+    const double *Jt;   /* J transposed to (na, G) */
     double *Jnew;
     int64_t *pos;
+    int64_t bad_pair;   /* written only by the worker that finds a pair without a cell (-1: none) */
 } improve_job;
 
+static inline int64_t sdp_speed_of_task(int64_t j, int64_t nv) { return j % 2 == 0 ? j / 2 : nv - 1 - j / 2; }
+
 /*
- * H[r, g] = sum_a' P[r, a'] J[g, a'] for the grid points g in [begin, end), through the transposed
- * Jt[a', g]: the inner loop runs along g (independent sums, so it vectorises without reassociating
- * the sum over a'), and a block of Jt stays in cache while all rows r use it.
+ * Hb[ia, g] for g in the grid, through the transposed Jt[a', g]: the inner loop runs along g
+ * (independent sums, so it vectorises without reassociating the sum over a'), in blocks of g that
+ * keep the block of Hb in L1.
  */
 #define SDP_GBLOCK 512
-SDP_HOT static int contract_range(void *ctx, int64_t begin, int64_t end)
+SDP_HOT_FMA static void contract_speed(const bc_sdp_problem *pb, const double *Jt, int64_t iv, double *Hb)
 {
-    const improve_job *job = (const improve_job *)ctx;
-    const bc_sdp_problem *pb = job->pb;
-    const int64_t G = bc_sdp_ngrid3(pb), na = pb->na, R = pb->nv * pb->na;
-    for (int64_t g0 = begin; g0 < end; g0 += SDP_GBLOCK) {
-        const int64_t g1 = g0 + SDP_GBLOCK < end ? g0 + SDP_GBLOCK : end;
-        for (int64_t r = 0; r < R; ++r) {
-            const double *p = pb->P + r * na;
-            double *restrict h = job->H + r * G;
-            for (int64_t g = g0; g < g1; ++g) h[g] = 0.0;
+    const int64_t G = bc_sdp_ngrid3(pb), na = pb->na;
+    for (int64_t g0 = 0; g0 < G; g0 += SDP_GBLOCK) {
+        const int64_t g1 = g0 + SDP_GBLOCK < G ? g0 + SDP_GBLOCK : G;
+        for (int64_t ia = 0; ia < na; ++ia) {
+            const double *p = pb->P + (iv * na + ia) * na;
+            double *restrict h = Hb + ia * G;
+            for (int64_t q = g0; q < g1; ++q) h[q] = 0.0;
             for (int64_t a = 0; a < na; ++a) {
                 const double pa = p[a];
                 if (pa == 0.0) continue;
-                const double *restrict jt = job->Jt + a * G;
-                for (int64_t g = g0; g < g1; ++g) h[g] += pa * jt[g];
+                const double *restrict jt = Jt + a * G;
+                for (int64_t q = g0; q < g1; ++q) h[q] += pa * jt[q];
             }
         }
     }
-    return BC_OK;
 }
 
-SDP_HOT static int improve_range(void *ctx, int64_t begin, int64_t end)
+SDP_HOT_FMA static int improve_range(void *ctx, int64_t begin, int64_t end)
 {
-    const improve_job *job = (const improve_job *)ctx;
+    improve_job *job = (improve_job *)ctx;
     const bc_sdp_problem *pb = job->pb;
     const int64_t G = bc_sdp_ngrid3(pb), sw = sdp_stride_w(pb), sv = sdp_stride_v(pb), nnz = bc_sdp_nnz(pb);
+    const int64_t na = pb->na, ns = pb->ns, nv = pb->nv;
+    const uint32_t hi = (uint32_t)(G - 1 - sw - sv - 1);   /* the largest valid cell (all corners inside) */
+    double *Hb = malloc((size_t)(na * G) * sizeof *Hb);
+    if (Hb == NULL) return BC_ENOMEM;
     int status = BC_OK;
-    for (int64_t s = begin; s < end; ++s) {
-        const double *h = job->H + sdp_row(pb, s) * G;
-        double best = INFINITY;
-        int64_t kbest = -1;
-        int32_t cbest = INT32_MAX;
-        for (int64_t k = pb->indptr[s]; k < pb->indptr[s + 1]; ++k) {
-            /* no per-pair finiteness test: g and J are finite on entry, so a non-finite q can only be
-             * an overflow, and that shows in Jnew (checked once after the sweep) */
-            const int64_t kp = k + SDP_PREFETCH < nnz ? k + SDP_PREFETCH : k;   /* stay inside the arrays */
-            __builtin_prefetch(pb->t + 3 * kp);
-            __builtin_prefetch(job->g + kp);
-            __builtin_prefetch(pb->base + kp);
-            const double q = job->g[k] + sdp_blend8(h + pb->base[k], 1, sv, sw, pb->t[3 * k], pb->t[3 * k + 1],
-                                                        pb->t[3 * k + 2]);
-            if (q < best) {
-                best = q;
-                kbest = k;
-                cbest = pb->controls[k];
-            } else if (q == best && pb->controls[k] < cbest) {   /* controls are read on ties only */
-                kbest = k;
-                cbest = pb->controls[k];
+    for (int64_t j = begin; j < end && status != BC_EVALUE; ++j) {
+        const int64_t iv = sdp_speed_of_task(j, nv);
+        contract_speed(pb, job->Jt, iv, Hb);
+        for (int64_t iw = 0; iw < pb->nw && status != BC_EVALUE; ++iw) {
+            const int64_t s0 = (iw * nv + iv) * ns * na;
+            for (int64_t s = s0; s < s0 + ns * na; ++s) {
+                const double *h = Hb + (s % na) * G;
+                double best = INFINITY;
+                int64_t kbest = -1;
+                int32_t cbest = INT32_MAX;
+                for (int64_t k = pb->indptr[s]; k < pb->indptr[s + 1]; ++k) {
+                    /* no per-pair finiteness test: g and J are finite on entry, so a non-finite q can
+                     * only be an overflow, and that shows in Jnew (checked once after the sweep) */
+                    const int64_t kp = k + SDP_PREFETCH < nnz ? k + SDP_PREFETCH : k;   /* stay inside */
+                    __builtin_prefetch(pb->t + 3 * kp);
+                    __builtin_prefetch(job->g + kp);
+                    __builtin_prefetch(pb->base + kp);
+                    const int32_t b = pb->base[k];
+                    if ((uint32_t)b > hi) {   /* the one check of the cells: before the read */
+                        job->bad_pair = k;
+                        status = BC_EVALUE;
+                        break;
+                    }
+                    const double q = job->g[k] + sdp_blend8(h + b, 1, sv, sw, pb->t[3 * k], pb->t[3 * k + 1],
+                                                                pb->t[3 * k + 2]);
+                    if (q < best) {
+                        best = q;
+                        kbest = k;
+                        cbest = pb->controls[k];
+                    } else if (q == best && pb->controls[k] < cbest) {   /* controls are read on ties only */
+                        kbest = k;
+                        cbest = pb->controls[k];
+                    }
+                }
+                if (status == BC_EVALUE) break;
+                job->Jnew[s] = kbest >= 0 ? best : (pb->indptr[s + 1] == pb->indptr[s] ? pb->empty_cost : NAN);
+                job->pos[s] = kbest;
+                if (!isfinite(job->Jnew[s])) status = BC_ESOLVER;
             }
         }
-        job->Jnew[s] = kbest >= 0 ? best : (pb->indptr[s + 1] == pb->indptr[s] ? pb->empty_cost : NAN);
-        job->pos[s] = kbest;
-        if (!isfinite(job->Jnew[s])) status = BC_ESOLVER;
     }
+    free(Hb);
     return status;
 }
 
@@ -313,22 +341,19 @@ static void sdp_fill(const bc_sdp_problem *pb, double *J)
 int bc_sdp_improve(const bc_sdp_problem *pb, const double *g, const double *J, double *Jnew, int64_t *pos,
                    int nthreads, bc_err *err)
 {
-    const int64_t S = bc_sdp_nstates(pb), G = bc_sdp_ngrid3(pb), R = pb->nv * pb->na;
-    double *H = malloc((size_t)(R * G) * sizeof *H);
+    const int64_t S = bc_sdp_nstates(pb), G = bc_sdp_ngrid3(pb);
     double *Jt = malloc((size_t)(G * pb->na) * sizeof *Jt);
-    if (H == NULL || Jt == NULL) {
-        free(Jt);
-        free(H);
-        return bc_fail(err, BC_ENOMEM, "sdp: no memory for the %lld x %lld contracted table", (long long)R,
+    if (Jt == NULL)
+        return bc_fail(err, BC_ENOMEM, "sdp: no memory for the %lld x %lld contracted table", (long long)pb->na,
                        (long long)G);
-    }
-    for (int64_t g = 0; g < G; ++g)
-        for (int64_t a = 0; a < pb->na; ++a) Jt[a * G + g] = J[g * pb->na + a];
-    improve_job job = { pb, g, J, Jt, H, Jnew, pos };
-    int st = bc_parallel_for(nthreads, G, SDP_GBLOCK, contract_range, &job);
-    if (st == BC_OK) st = bc_parallel_for(nthreads, S, 256, improve_range, &job);
+    for (int64_t q = 0; q < G; ++q)
+        for (int64_t a = 0; a < pb->na; ++a) Jt[a * G + q] = J[q * pb->na + a];
+    improve_job job = { pb, g, Jt, Jnew, pos, -1 };
+    int st = bc_parallel_for(nthreads, pb->nv, 1, improve_range, &job);
     if (st == BC_OK) sdp_fill(pb, Jnew);
-    if (st == BC_ESOLVER) {
+    if (st == BC_EVALUE) {
+        bc_fail(err, BC_EVALUE, "base: pair %lld has no cell on the grid", (long long)job.bad_pair);
+    } else if (st == BC_ESOLVER) {
         for (int64_t s = 0; s < S; ++s)
             if (!isfinite(Jnew[s])) {
                 bc_fail(err, BC_ESOLVER, "policy improvement: non-finite cost-to-go at state %lld "
@@ -336,125 +361,218 @@ int bc_sdp_improve(const bc_sdp_problem *pb, const double *g, const double *J, d
                 break;
             }
         bc_fail(err, BC_ESOLVER, "policy improvement: non-finite Q value");
+    } else if (st == BC_ENOMEM) {
+        bc_fail(err, st, "sdp: no memory for the %lld x %lld contracted table", (long long)pb->na, (long long)G);
     } else if (st != BC_OK) {
         bc_fail(err, st, "sdp: policy improvement failed");
     }
     free(Jt);
-    free(H);
     return st;
 }
 
+
 /* ---- truncated policy evaluation ---------------------------------------------------------- */
 
+/*
+ * The sweeps run on a padded copy of J: grid row g holds J[g, a'] for a' < na, then zeros up to
+ * nap (na rounded up to SDP_LANES), so a state's eight corner rows are aligned vectors along a'
+ * and the sweep is, per state s of the policy mu,
+ *     Jnext(s) = g_mu(s) + sum_a' P[r(s), a'] * sum_c w_c(s) * J[cell(s) + off_c, a']
+ * (the trilinear weights w_c applied first, then one dot product with the chain's row), in
+ * vectors of SDP_LANES a' values.  The policy's pairs are gathered once per call into one record
+ * per live state; states without controls are constants (the penalty) or copies (fill_src).
+ */
+#define SDP_LANES 8
+
+#if defined(__GNUC__)
+typedef double sdp_vec __attribute__((vector_size(SDP_LANES * sizeof(double))));
+#define SDP_HAVE_VEC 1
+/* sum of the lanes in a fixed order (deterministic): halves, quarters, ... */
+#define SDP_HSUM(e) ((((e)[0] + (e)[4]) + ((e)[2] + (e)[6])) + (((e)[1] + (e)[5]) + ((e)[3] + (e)[7])))
+#endif
+
 typedef struct {
-    const bc_sdp_problem *pb;
-    const int64_t *pos;
-    int32_t *pbase;     /* the policy's pairs gathered into state order: cell, weights, stage cost */
-    double *pt;
-    double *pg;
-    const double *g;
-    const double *J;
-    double *Jnext;
+    double t[3];    /* weights along omega_e, v, soc */
+    double g;       /* stage cost of the policy's pair */
+    int32_t cell;   /* offset of the cell's lower corner row in the padded J: base * nap */
+    int32_t row;    /* offset of the chain's row r(s) in the padded P: r * nap */
+    int32_t dst;    /* the state's padded index (s / na) * nap + s % na */
+    int32_t unused;
+} sdp_item;
+
+#define SDP_EVAL_BLOCK 2048   /* items per block: the unit of the convergence reduction */
+
+typedef struct {
+    const sdp_item *items;
+    int64_t nitems;
+    const double *Pp;       /* (nv * na, nap), zero-padded */
+    int64_t nap, dv, dw;    /* corner strides in the padded J: soc nap, v ns*nap, omega_e nv*ns*nap */
+    const double *cur;
+    double *nxt;
+    double *bdiff, *bmax;   /* per block: max |nxt - cur|, max |nxt| */
+    uint8_t *bbad;          /* per block: a non-finite value */
 } eval_job;
 
-static int gather_range(void *ctx, int64_t begin, int64_t end)
+/* padded index of state s */
+static inline int64_t sdp_pad_index(int64_t s, int64_t na, int64_t nap) { return (s / na) * nap + s % na; }
+
+SDP_HOT_FMA static int eval_range(void *ctx, int64_t begin, int64_t end)
 {
     const eval_job *job = (const eval_job *)ctx;
-    for (int64_t s = begin; s < end; ++s) {
-        const int64_t k = job->pos[s];
-        if (k < 0) {   /* no admissible control: the fixed penalty, marked by a negative cell */
-            job->pbase[s] = -1;
-            job->pg[s] = job->pb->empty_cost;
-            for (int d = 0; d < 3; ++d) job->pt[3 * s + d] = 0.0;
-            continue;
+    const int64_t nap = job->nap, dv = job->dv, dw = job->dw;
+    const double *restrict cur = job->cur;
+    double *restrict nxt = job->nxt;
+    for (int64_t b = begin; b < end; ++b) {
+        const int64_t i0 = b * SDP_EVAL_BLOCK;
+        const int64_t i1 = i0 + SDP_EVAL_BLOCK < job->nitems ? i0 + SDP_EVAL_BLOCK : job->nitems;
+        double dmax = 0.0, jmax = 0.0;
+        int bad = 0;
+        for (int64_t i = i0; i < i1; ++i) {
+            const sdp_item *it = job->items + i;
+            const double tw = it->t[0], tv = it->t[1], ts = it->t[2];
+            const double uw = 1.0 - tw, uv = 1.0 - tv, us = 1.0 - ts;
+            const double w00 = uw * uv, w01 = uw * tv, w10 = tw * uv, w11 = tw * tv;   /* (omega_e, v) bits */
+            const double *c = cur + it->cell;
+            const double *p = job->Pp + it->row;
+#ifdef SDP_HAVE_VEC
+            const sdp_vec zero = { 0.0 };   /* vector + scalar broadcasts the scalar */
+            const sdp_vec a000 = zero + w00 * us, a001 = zero + w00 * ts, a010 = zero + w01 * us, a011 = zero + w01 * ts;
+            const sdp_vec a100 = zero + w10 * us, a101 = zero + w10 * ts, a110 = zero + w11 * us, a111 = zero + w11 * ts;
+            sdp_vec e = zero;
+            for (int64_t q = 0; q < nap; q += SDP_LANES) {
+                const sdp_vec *c0 = (const sdp_vec *)(c + q);
+                const sdp_vec *cv = (const sdp_vec *)(c + dv + q);
+                const sdp_vec *cw = (const sdp_vec *)(c + dw + q);
+                const sdp_vec *cwv = (const sdp_vec *)(c + dw + dv + q);
+                const sdp_vec lo = (a000 * c0[0] + a001 * c0[nap / SDP_LANES]) + (a010 * cv[0] + a011 * cv[nap / SDP_LANES]);
+                const sdp_vec hi = (a100 * cw[0] + a101 * cw[nap / SDP_LANES]) + (a110 * cwv[0] + a111 * cwv[nap / SDP_LANES]);
+                e += (lo + hi) * *(const sdp_vec *)(p + q);
+            }
+            const double v = it->g + SDP_HSUM(e);
+#else
+            const double wc[8] = { w00 * us, w00 * ts, w01 * us, w01 * ts, w10 * us, w10 * ts, w11 * us, w11 * ts };
+            double e[SDP_LANES] = { 0.0 };
+            for (int64_t q = 0; q < nap; q += SDP_LANES)
+                for (int l = 0; l < SDP_LANES; ++l) {
+                    const double *cq = c + q + l;
+                    const double lo = (wc[0] * cq[0] + wc[1] * cq[nap]) + (wc[2] * cq[dv] + wc[3] * cq[dv + nap]);
+                    const double hi = (wc[4] * cq[dw] + wc[5] * cq[dw + nap]) + (wc[6] * cq[dw + dv] + wc[7] * cq[dw + dv + nap]);
+                    e[l] += (lo + hi) * p[q + l];
+                }
+            for (int w = SDP_LANES / 2; w >= 1; w /= 2)
+                for (int l = 0; l < w; ++l) e[l] += e[l + w];
+            const double v = it->g + e[0];
+#endif
+            nxt[it->dst] = v;
+            if (!isfinite(v)) bad = 1;
+            const double d = fabs(v - cur[it->dst]), m = fabs(v);
+            if (d > dmax) dmax = d;
+            if (m > jmax) jmax = m;
         }
-        job->pbase[s] = job->pb->base[k];
-        job->pg[s] = job->g[k];
-        for (int d = 0; d < 3; ++d) job->pt[3 * s + d] = job->pb->t[3 * k + d];
+        job->bdiff[b] = dmax;
+        job->bmax[b] = jmax;
+        job->bbad[b] = (uint8_t)bad;
     }
     return BC_OK;
 }
 
-SDP_HOT static int eval_range(void *ctx, int64_t begin, int64_t end)
+/* aligned, zeroed buffer of n doubles (the padding lanes must read as 0) */
+static double *sdp_vec_alloc(int64_t n)
 {
-    const eval_job *job = (const eval_job *)ctx;
-    const bc_sdp_problem *pb = job->pb;
-    const int64_t na = pb->na, sw = sdp_stride_w(pb) * na, sv = sdp_stride_v(pb) * na;
-    for (int64_t s = begin; s < end; ++s) {
-        if (job->pbase[s] < 0) {
-            job->Jnext[s] = job->pg[s];
-            continue;
-        }
-        const double *p = pb->P + sdp_row(pb, s) * na;
-        const double *t = job->pt + 3 * s;
-        const double *j0 = job->J + (int64_t)job->pbase[s] * na;
-        const double t0 = t[0], t1 = t[1], t2 = t[2];
-        /* trilinear blend of the eight corners at each a', weighted by p(a') into four lanes in a fixed
-         * order (deterministic; the lanes let the loop vectorise along a') */
-        double acc[4] = { 0.0, 0.0, 0.0, 0.0 };
-        int64_t a = 0;
-        for (; a + 4 <= na; a += 4) {
-            for (int l = 0; l < 4; ++l) {
-                const double *c = j0 + a + l;
-                acc[l] += p[a + l] * sdp_blend8(c, na, sv, sw, t0, t1, t2);
-            }
-        }
-        for (; a < na; ++a) {
-            const double *c = j0 + a;
-            acc[a & 3] += p[a] * sdp_blend8(c, na, sv, sw, t0, t1, t2);
-        }
-        const double expect = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-        job->Jnext[s] = job->pg[s] + expect;
-    }
-    return BC_OK;
+    const size_t bytes = ((size_t)(n > 0 ? n : 1) * sizeof(double) + 63) / 64 * 64;
+    double *x = aligned_alloc(64, bytes);
+    if (x != NULL) memset(x, 0, bytes);
+    return x;
 }
 
 int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *pos, double *J, int max_iter,
                     double tol, int *iters, double *resid, int nthreads, bc_err *err)
 {
-    const int64_t S = bc_sdp_nstates(pb);
+    const int64_t S = bc_sdp_nstates(pb), G = bc_sdp_ngrid3(pb), na = pb->na, R = pb->nv * pb->na;
+    const int64_t nap = (na + SDP_LANES - 1) / SDP_LANES * SDP_LANES;
+    const int64_t sw = sdp_stride_w(pb), sv = sdp_stride_v(pb), nnz = bc_sdp_nnz(pb);
+    const int64_t hi = G - 1 - sw - sv - 1;   /* the largest valid cell (all corners inside the grid) */
     *iters = 0;
     *resid = NAN;
-    for (int64_t s = 0; s < S; ++s)
-        if (pb->indptr[s + 1] == pb->indptr[s] ? pos[s] != -1 : (pos[s] < pb->indptr[s] || pos[s] >= pb->indptr[s + 1]))
-            return bc_fail(err, BC_EVALUE, "policy: pair %lld is not admissible at state %lld", (long long)pos[s],
+    if (G * nap > INT32_MAX || R * nap > INT32_MAX)
+        return bc_fail(err, BC_EVALUE, "sdp: %lld grid points x %lld accelerations exceed 2^31", (long long)G,
+                       (long long)nap);
+    int64_t nlive = 0, nfill = 0;
+    for (int64_t s = 0; s < S; ++s) {
+        const int64_t k = pos[s];
+        if (pb->indptr[s + 1] == pb->indptr[s] ? k != -1 : (k < pb->indptr[s] || k >= pb->indptr[s + 1] || k >= nnz))
+            return bc_fail(err, BC_EVALUE, "policy: pair %lld is not admissible at state %lld", (long long)k,
                            (long long)s);
-    const size_t n = (size_t)(S > 0 ? S : 1);
-    double *work = malloc(n * sizeof *work);
-    double *pt = malloc(3 * n * sizeof *pt);
-    double *pg = malloc(n * sizeof *pg);
-    int32_t *pbase = malloc(n * sizeof *pbase);
+        if (k >= 0 && (pb->base[k] < 0 || pb->base[k] > hi))
+            return bc_fail(err, BC_EVALUE, "base: pair %lld has no cell on the grid", (long long)k);
+        if (k >= 0) ++nlive;
+        else if (pb->fill_src != NULL && pb->fill_src[s] >= 0) ++nfill;
+    }
+    const int64_t nconst = S - nlive - nfill, nblock = (nlive + SDP_EVAL_BLOCK - 1) / SDP_EVAL_BLOCK;
     int st = BC_OK;
-    if (work == NULL || pt == NULL || pg == NULL || pbase == NULL) {
+    sdp_item *items = malloc((size_t)(nlive > 0 ? nlive : 1) * sizeof *items);
+    int64_t *fill = malloc((size_t)(2 * nfill + nconst + 1) * sizeof *fill);   /* (dst, src) pairs, then dst */
+    double *Pp = sdp_vec_alloc(R * nap);
+    double *buf0 = sdp_vec_alloc(G * nap), *buf1 = sdp_vec_alloc(G * nap);
+    double *bdiff = malloc((size_t)(nblock + 1) * 2 * sizeof *bdiff);
+    uint8_t *bbad = malloc((size_t)(nblock + 1));
+    if (items == NULL || fill == NULL || Pp == NULL || buf0 == NULL || buf1 == NULL || bdiff == NULL || bbad == NULL) {
         st = bc_fail(err, BC_ENOMEM, "sdp: no memory for %lld states", (long long)S);
         goto done;
     }
-    eval_job job = { pb, pos, pbase, pt, pg, g, J, work };
-    bc_parallel_for(nthreads, S, 4096, gather_range, &job);
-    double *cur = J, *nxt = work;   /* Jacobi sweeps, swapping the two buffers */
+    for (int64_t r = 0; r < R; ++r)
+        for (int64_t a = 0; a < na; ++a) Pp[r * nap + a] = pb->P[r * na + a];
+    int64_t *cfill = fill + 2 * nfill;
+    for (int64_t s = 0, i = 0, f = 0, c = 0; s < S; ++s) {
+        const int64_t k = pos[s], dst = sdp_pad_index(s, na, nap);
+        buf0[dst] = J[s];
+        if (k >= 0) {
+            sdp_item *it = items + i++;
+            for (int d = 0; d < 3; ++d) it->t[d] = pb->t[3 * k + d];
+            it->g = g[k];
+            it->cell = (int32_t)(pb->base[k] * nap);
+            it->row = (int32_t)(sdp_row(pb, s) * nap);
+            it->dst = (int32_t)dst;
+            it->unused = 0;
+        } else if (pb->fill_src != NULL && pb->fill_src[s] >= 0) {
+            fill[2 * f] = dst;
+            fill[2 * f + 1] = sdp_pad_index(pb->fill_src[s], na, nap);
+            ++f;
+        } else {
+            cfill[c++] = dst;
+        }
+    }
+    eval_job job = { items, nlive, Pp, nap, sv * nap, sw * nap, buf0, buf1, bdiff, bdiff + nblock + 1, bbad };
+    double *cur = buf0, *nxt = buf1;   /* Jacobi sweeps, swapping the two buffers */
     for (int it = 0; it < max_iter; ++it) {
-        job.J = cur;
-        job.Jnext = nxt;
-        st = bc_parallel_for(nthreads, S, 1024, eval_range, &job);
+        job.cur = cur;
+        job.nxt = nxt;
+        st = bc_parallel_for(nthreads, nblock, 1, eval_range, &job);
         if (st != BC_OK) {
             bc_fail(err, st, "sdp: policy evaluation failed");
             break;
         }
-        sdp_fill(pb, nxt);
         double dmax = 0.0, jmax = 0.0;
-        int64_t bad = -1;
-        for (int64_t s = 0; s < S; ++s) {
-            if (!isfinite(nxt[s])) {
-                bad = s;
-                break;
-            }
-            const double d = fabs(nxt[s] - cur[s]), a = fabs(nxt[s]);
-            if (d > dmax) dmax = d;
-            if (a > jmax) jmax = a;
+        int bad = 0;
+        for (int64_t b = 0; b < nblock; ++b) {
+            bad |= bbad[b];
+            if (job.bdiff[b] > dmax) dmax = job.bdiff[b];
+            if (job.bmax[b] > jmax) jmax = job.bmax[b];
         }
-        if (bad >= 0) {
+        for (int64_t c = 0; c < nconst; ++c) nxt[cfill[c]] = pb->empty_cost;
+        for (int64_t f = 0; f < nfill; ++f) nxt[fill[2 * f]] = nxt[fill[2 * f + 1]];
+        for (int64_t q = 0; q < nfill + nconst; ++q) {
+            const int64_t dst = q < nfill ? fill[2 * q] : cfill[q - nfill];
+            const double v = nxt[dst], d = fabs(v - cur[dst]), m = fabs(v);
+            if (!isfinite(v)) bad = 1;
+            if (d > dmax) dmax = d;
+            if (m > jmax) jmax = m;
+        }
+        if (bad) {
+            int64_t first = 0;
+            while (first < S && isfinite(nxt[sdp_pad_index(first, na, nap)])) ++first;
             st = bc_fail(err, BC_ESOLVER, "policy evaluation: non-finite cost-to-go at state %lld after %d sweeps "
-                         "(the policy is improper or the costs overflow)", (long long)bad, it);
+                         "(the policy is improper or the costs overflow)", (long long)first, it);
             break;
         }
         double *tmp = cur;
@@ -464,11 +582,14 @@ int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *po
         *resid = dmax > 0.0 ? dmax / jmax : 0.0;
         if (*resid <= tol) break;
     }
-    if (cur != J) memcpy(J, cur, (size_t)S * sizeof *J);   /* J holds the last finite iterate */
+    for (int64_t s = 0; s < S; ++s) J[s] = cur[sdp_pad_index(s, na, nap)];   /* the last finite iterate */
 done:
-    free(pbase);
-    free(pg);
-    free(pt);
-    free(work);
+    free(bbad);
+    free(bdiff);
+    free(buf1);
+    free(buf0);
+    free(Pp);
+    free(fill);
+    free(items);
     return st;
 }

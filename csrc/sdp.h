@@ -63,10 +63,13 @@ int bc_sdp_locate(const bc_sdp_problem *pb, int64_t nnz, const double *next_stat
                   int64_t *nclamped, int nthreads, bc_err *err);
 
 /*
- * Check indptr (starts at 0, non-decreasing, ends at nnz) and that every corner read of every cell
- * stays inside the grid; with `full`, also every weight t in [0, 1] (once, at set-up).
+ * Check indptr (starts at 0, non-decreasing, ends at nnz: BC_SDP_CHECK_CSR), also that every corner
+ * read of every cell stays inside the grid (BC_SDP_CHECK_CELLS), also every weight t in [0, 1]
+ * (BC_SDP_CHECK_FULL, once at set-up).  bc_sdp_improve and bc_sdp_evaluate check the cells they
+ * read themselves, so their callers need only BC_SDP_CHECK_CSR (O(states), not O(pairs) per call).
  */
-int bc_sdp_check(const bc_sdp_problem *pb, int64_t nnz, int full, bc_err *err);
+enum { BC_SDP_CHECK_CSR = 0, BC_SDP_CHECK_CELLS = 1, BC_SDP_CHECK_FULL = 2 };
+int bc_sdp_check(const bc_sdp_problem *pb, int64_t nnz, int level, bc_err *err);
 
 /*
  * reach[s] = 1 when vehicle-off can be reached from s with positive probability under some policy
