@@ -22,6 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bc_compiler.h"
 #include "bc_parallel.h"
 #include "interp.h"
 
@@ -392,7 +393,7 @@ typedef double sdp_vec __attribute__((vector_size(SDP_LANES * sizeof(double))));
 #endif
 
 typedef struct {
-    double t[3];    /* weights along omega_e, v, soc */
+    double w[8];    /* trilinear weight of corner c = (omega_e bit << 2) | (v bit << 1) | soc bit */
     double g;       /* stage cost of the policy's pair */
     int32_t cell;   /* offset of the cell's lower corner row in the padded J: base * nap */
     int32_t row;    /* offset of the chain's row r(s) in the padded P: r * nap */
@@ -416,62 +417,76 @@ typedef struct {
 /* padded index of state s */
 static inline int64_t sdp_pad_index(int64_t s, int64_t na, int64_t nap) { return (s / na) * nap + s % na; }
 
+/*
+ * One block of items; nq = nap / SDP_LANES vectors per corner row.  Always inlined into eval_range
+ * with nq a constant for the common sizes (the loop over a' then unrolls and the corner rows become
+ * constant displacements), else with nq at run time.
+ */
+static inline __attribute__((always_inline)) void eval_block(const eval_job *job, int64_t b, const int64_t nq)
+{
+    const int64_t nap = nq * SDP_LANES, dv = job->dv, dw = job->dw;
+    const double *restrict cur = job->cur;
+    double *restrict nxt = job->nxt;
+    const int64_t i0 = b * SDP_EVAL_BLOCK;
+    const int64_t i1 = i0 + SDP_EVAL_BLOCK < job->nitems ? i0 + SDP_EVAL_BLOCK : job->nitems;
+    double dmax = 0.0, jmax = 0.0;
+    int bad = 0;
+    for (int64_t i = i0; i < i1; ++i) {
+        const sdp_item *it = job->items + i;
+        const double *c = cur + it->cell;
+        const double *p = job->Pp + it->row;
+#ifdef SDP_HAVE_VEC
+        const sdp_vec zero = { 0.0 };   /* vector + scalar broadcasts the scalar */
+        const sdp_vec a000 = zero + it->w[0], a001 = zero + it->w[1], a010 = zero + it->w[2], a011 = zero + it->w[3];
+        const sdp_vec a100 = zero + it->w[4], a101 = zero + it->w[5], a110 = zero + it->w[6], a111 = zero + it->w[7];
+        sdp_vec e = zero;
+        BC_UNROLL
+        for (int64_t q = 0; q < nq; ++q) {
+            const sdp_vec *c0 = (const sdp_vec *)c + q, *cv = (const sdp_vec *)(c + dv) + q;
+            const sdp_vec *cw = (const sdp_vec *)(c + dw) + q, *cwv = (const sdp_vec *)(c + dw + dv) + q;
+            const sdp_vec lo = (a000 * c0[0] + a001 * c0[nq]) + (a010 * cv[0] + a011 * cv[nq]);
+            const sdp_vec hi = (a100 * cw[0] + a101 * cw[nq]) + (a110 * cwv[0] + a111 * cwv[nq]);
+            e += (lo + hi) * ((const sdp_vec *)p)[q];
+        }
+        const double v = it->g + SDP_HSUM(e);
+#else
+        const double *wc = it->w;
+        double e[SDP_LANES] = { 0.0 };
+        for (int64_t q = 0; q < nap; q += SDP_LANES)
+            for (int l = 0; l < SDP_LANES; ++l) {
+                const double *cq = c + q + l;
+                const double lo = (wc[0] * cq[0] + wc[1] * cq[nap]) + (wc[2] * cq[dv] + wc[3] * cq[dv + nap]);
+                const double hi = (wc[4] * cq[dw] + wc[5] * cq[dw + nap]) + (wc[6] * cq[dw + dv] + wc[7] * cq[dw + dv + nap]);
+                e[l] += (lo + hi) * p[q + l];
+            }
+        for (int w = SDP_LANES / 2; w >= 1; w /= 2)
+            for (int l = 0; l < w; ++l) e[l] += e[l + w];
+        const double v = it->g + e[0];
+#endif
+        nxt[it->dst] = v;
+        if (!isfinite(v)) bad = 1;
+        const double d = fabs(v - cur[it->dst]), m = fabs(v);
+        if (d > dmax) dmax = d;
+        if (m > jmax) jmax = m;
+    }
+    (void)nap;
+    job->bdiff[b] = dmax;
+    job->bmax[b] = jmax;
+    job->bbad[b] = (uint8_t)bad;
+}
+
 SDP_HOT_FMA static int eval_range(void *ctx, int64_t begin, int64_t end)
 {
     const eval_job *job = (const eval_job *)ctx;
-    const int64_t nap = job->nap, dv = job->dv, dw = job->dw;
-    const double *restrict cur = job->cur;
-    double *restrict nxt = job->nxt;
+    const int64_t nq = job->nap / SDP_LANES;
     for (int64_t b = begin; b < end; ++b) {
-        const int64_t i0 = b * SDP_EVAL_BLOCK;
-        const int64_t i1 = i0 + SDP_EVAL_BLOCK < job->nitems ? i0 + SDP_EVAL_BLOCK : job->nitems;
-        double dmax = 0.0, jmax = 0.0;
-        int bad = 0;
-        for (int64_t i = i0; i < i1; ++i) {
-            const sdp_item *it = job->items + i;
-            const double tw = it->t[0], tv = it->t[1], ts = it->t[2];
-            const double uw = 1.0 - tw, uv = 1.0 - tv, us = 1.0 - ts;
-            const double w00 = uw * uv, w01 = uw * tv, w10 = tw * uv, w11 = tw * tv;   /* (omega_e, v) bits */
-            const double *c = cur + it->cell;
-            const double *p = job->Pp + it->row;
-#ifdef SDP_HAVE_VEC
-            const sdp_vec zero = { 0.0 };   /* vector + scalar broadcasts the scalar */
-            const sdp_vec a000 = zero + w00 * us, a001 = zero + w00 * ts, a010 = zero + w01 * us, a011 = zero + w01 * ts;
-            const sdp_vec a100 = zero + w10 * us, a101 = zero + w10 * ts, a110 = zero + w11 * us, a111 = zero + w11 * ts;
-            sdp_vec e = zero;
-            for (int64_t q = 0; q < nap; q += SDP_LANES) {
-                const sdp_vec *c0 = (const sdp_vec *)(c + q);
-                const sdp_vec *cv = (const sdp_vec *)(c + dv + q);
-                const sdp_vec *cw = (const sdp_vec *)(c + dw + q);
-                const sdp_vec *cwv = (const sdp_vec *)(c + dw + dv + q);
-                const sdp_vec lo = (a000 * c0[0] + a001 * c0[nap / SDP_LANES]) + (a010 * cv[0] + a011 * cv[nap / SDP_LANES]);
-                const sdp_vec hi = (a100 * cw[0] + a101 * cw[nap / SDP_LANES]) + (a110 * cwv[0] + a111 * cwv[nap / SDP_LANES]);
-                e += (lo + hi) * *(const sdp_vec *)(p + q);
-            }
-            const double v = it->g + SDP_HSUM(e);
-#else
-            const double wc[8] = { w00 * us, w00 * ts, w01 * us, w01 * ts, w10 * us, w10 * ts, w11 * us, w11 * ts };
-            double e[SDP_LANES] = { 0.0 };
-            for (int64_t q = 0; q < nap; q += SDP_LANES)
-                for (int l = 0; l < SDP_LANES; ++l) {
-                    const double *cq = c + q + l;
-                    const double lo = (wc[0] * cq[0] + wc[1] * cq[nap]) + (wc[2] * cq[dv] + wc[3] * cq[dv + nap]);
-                    const double hi = (wc[4] * cq[dw] + wc[5] * cq[dw + nap]) + (wc[6] * cq[dw + dv] + wc[7] * cq[dw + dv + nap]);
-                    e[l] += (lo + hi) * p[q + l];
-                }
-            for (int w = SDP_LANES / 2; w >= 1; w /= 2)
-                for (int l = 0; l < w; ++l) e[l] += e[l + w];
-            const double v = it->g + e[0];
-#endif
-            nxt[it->dst] = v;
-            if (!isfinite(v)) bad = 1;
-            const double d = fabs(v - cur[it->dst]), m = fabs(v);
-            if (d > dmax) dmax = d;
-            if (m > jmax) jmax = m;
+        switch (nq) {   /* up to 32 accelerations: constant trip counts */
+        case 1: eval_block(job, b, 1); break;
+        case 2: eval_block(job, b, 2); break;
+        case 3: eval_block(job, b, 3); break;
+        case 4: eval_block(job, b, 4); break;
+        default: eval_block(job, b, nq); break;
         }
-        job->bdiff[b] = dmax;
-        job->bmax[b] = jmax;
-        job->bbad[b] = (uint8_t)bad;
     }
     return BC_OK;
 }
@@ -528,7 +543,17 @@ int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *po
         buf0[dst] = J[s];
         if (k >= 0) {
             sdp_item *it = items + i++;
-            for (int d = 0; d < 3; ++d) it->t[d] = pb->t[3 * k + d];
+            const double *t = pb->t + 3 * k;
+            const double uw = 1.0 - t[0], uv = 1.0 - t[1], us = 1.0 - t[2];
+            const double w00 = uw * uv, w01 = uw * t[1], w10 = t[0] * uv, w11 = t[0] * t[1];   /* (omega_e, v) */
+            it->w[0] = w00 * us;
+            it->w[1] = w00 * t[2];
+            it->w[2] = w01 * us;
+            it->w[3] = w01 * t[2];
+            it->w[4] = w10 * us;
+            it->w[5] = w10 * t[2];
+            it->w[6] = w11 * us;
+            it->w[7] = w11 * t[2];
             it->g = g[k];
             it->cell = (int32_t)(pb->base[k] * nap);
             it->row = (int32_t)(sdp_row(pb, s) * nap);
