@@ -375,118 +375,119 @@ int bc_sdp_improve(const bc_sdp_problem *pb, const double *g, const double *J, d
 /* ---- truncated policy evaluation ---------------------------------------------------------- */
 
 /*
- * The sweeps run on a padded copy of J: grid row g holds J[g, a'] for a' < na, then zeros up to
- * nap (na rounded up to SDP_LANES), so a state's eight corner rows are aligned vectors along a'
- * and the sweep is, per state s of the policy mu,
- *     Jnext(s) = g_mu(s) + sum_a' P[r(s), a'] * sum_c w_c(s) * J[cell(s) + off_c, a']
- * (the trilinear weights w_c applied first, then one dot product with the chain's row), in
- * vectors of SDP_LANES a' values.  The policy's pairs are gathered once per call into one record
- * per live state; states without controls are constants (the penalty) or copies (fill_src).
+ * A sweep for the policy mu is, per state s with a pair,
+ *     Jnext(s) = g_mu(s) + sum_c w_c(s) * E[r(s), cell(s) + off_c],   E[r, q] = sum_a' P[r, a'] J[q, a']
+ * (the twin's order: the chain first, then the trilinear weights).  The states of a policy read
+ * only a few of the R x G values E: on the 20^3 x 21 PHEV grid about 70,000 distinct (r, q) for
+ * 950,000 corner reads.  So each call lists the distinct entries once (per speed, with a marker
+ * table of na x G), and each sweep computes those entries -- one dot product of length na, on a
+ * zero-padded copy of J whose rows hold J[q, a'] for a' < na then zeros up to nap (a multiple of
+ * SDP_LANES), so that it is nap/SDP_LANES vector multiply-adds -- then blends eight of them per
+ * state.  States without controls are constants (the penalty) or copies (fill_src).
  */
 #define SDP_LANES 8
 
 #if defined(__GNUC__)
 typedef double sdp_vec __attribute__((vector_size(SDP_LANES * sizeof(double))));
 #define SDP_HAVE_VEC 1
-/* sum of the lanes in a fixed order (deterministic): halves, quarters, ... */
+/* sum of the lanes in a fixed order (deterministic) */
 #define SDP_HSUM(e) ((((e)[0] + (e)[4]) + ((e)[2] + (e)[6])) + (((e)[1] + (e)[5]) + ((e)[3] + (e)[7])))
 #endif
 
 typedef struct {
     double w[8];    /* trilinear weight of corner c = (omega_e bit << 2) | (v bit << 1) | soc bit */
     double g;       /* stage cost of the policy's pair */
-    int32_t cell;   /* offset of the cell's lower corner row in the padded J: base * nap */
-    int32_t row;    /* offset of the chain's row r(s) in the padded P: r * nap */
+    int32_t e[8];   /* the entry E[r(s), cell + off_c] of each corner */
     int32_t dst;    /* the state's padded index (s / na) * nap + s % na */
     int32_t unused;
 } sdp_item;
 
-#define SDP_EVAL_BLOCK 2048   /* items per block: the unit of the convergence reduction */
+typedef struct {
+    int32_t jrow;   /* offset of the row J[q, .] in the padded J: q * nap */
+    int32_t prow;   /* offset of the row P[r, .] in the padded P: r * nap */
+} sdp_entry;
+
+#define SDP_EVAL_BLOCK 2048   /* items (or entries) per block: the unit of the convergence reduction */
 
 typedef struct {
     const sdp_item *items;
     int64_t nitems;
+    const sdp_entry *entries;
+    int64_t nentries;
     const double *Pp;       /* (nv * na, nap), zero-padded */
-    int64_t nap, dv, dw;    /* corner strides in the padded J: soc nap, v ns*nap, omega_e nv*ns*nap */
+    int64_t nap;
+    double *E;              /* nentries */
     const double *cur;
     double *nxt;
-    double *bdiff, *bmax;   /* per block: max |nxt - cur|, max |nxt| */
-    uint8_t *bbad;          /* per block: a non-finite value */
+    double *bdiff, *bmax;   /* per block of items: max |nxt - cur|, max |nxt| */
+    uint8_t *bbad;          /* per block of items: a non-finite value */
 } eval_job;
 
 /* padded index of state s */
 static inline int64_t sdp_pad_index(int64_t s, int64_t na, int64_t nap) { return (s / na) * nap + s % na; }
 
-/*
- * One block of items; nq = nap / SDP_LANES vectors per corner row.  Always inlined into eval_range
- * with nq a constant for the common sizes (the loop over a' then unrolls and the corner rows become
- * constant displacements), else with nq at run time.
- */
-static inline __attribute__((always_inline)) void eval_block(const eval_job *job, int64_t b, const int64_t nq)
+/* E for the entries of one block; nq = nap / SDP_LANES, a constant when inlined from entries_range */
+static inline __attribute__((always_inline)) void entries_block(const eval_job *job, int64_t b, const int64_t nq)
 {
-    const int64_t nap = nq * SDP_LANES, dv = job->dv, dw = job->dw;
-    const double *restrict cur = job->cur;
-    double *restrict nxt = job->nxt;
     const int64_t i0 = b * SDP_EVAL_BLOCK;
-    const int64_t i1 = i0 + SDP_EVAL_BLOCK < job->nitems ? i0 + SDP_EVAL_BLOCK : job->nitems;
-    double dmax = 0.0, jmax = 0.0;
-    int bad = 0;
+    const int64_t i1 = i0 + SDP_EVAL_BLOCK < job->nentries ? i0 + SDP_EVAL_BLOCK : job->nentries;
     for (int64_t i = i0; i < i1; ++i) {
-        const sdp_item *it = job->items + i;
-        const double *c = cur + it->cell;
-        const double *p = job->Pp + it->row;
+        const double *j = job->cur + job->entries[i].jrow, *p = job->Pp + job->entries[i].prow;
 #ifdef SDP_HAVE_VEC
-        const sdp_vec zero = { 0.0 };   /* vector + scalar broadcasts the scalar */
-        const sdp_vec a000 = zero + it->w[0], a001 = zero + it->w[1], a010 = zero + it->w[2], a011 = zero + it->w[3];
-        const sdp_vec a100 = zero + it->w[4], a101 = zero + it->w[5], a110 = zero + it->w[6], a111 = zero + it->w[7];
-        sdp_vec e = zero;
+        sdp_vec acc = { 0.0 };
         BC_UNROLL
-        for (int64_t q = 0; q < nq; ++q) {
-            const sdp_vec *c0 = (const sdp_vec *)c + q, *cv = (const sdp_vec *)(c + dv) + q;
-            const sdp_vec *cw = (const sdp_vec *)(c + dw) + q, *cwv = (const sdp_vec *)(c + dw + dv) + q;
-            const sdp_vec lo = (a000 * c0[0] + a001 * c0[nq]) + (a010 * cv[0] + a011 * cv[nq]);
-            const sdp_vec hi = (a100 * cw[0] + a101 * cw[nq]) + (a110 * cwv[0] + a111 * cwv[nq]);
-            e += (lo + hi) * ((const sdp_vec *)p)[q];
-        }
-        const double v = it->g + SDP_HSUM(e);
+        for (int64_t q = 0; q < nq; ++q) acc += ((const sdp_vec *)j)[q] * ((const sdp_vec *)p)[q];
+        job->E[i] = SDP_HSUM(acc);
 #else
-        const double *wc = it->w;
-        double e[SDP_LANES] = { 0.0 };
-        for (int64_t q = 0; q < nap; q += SDP_LANES)
-            for (int l = 0; l < SDP_LANES; ++l) {
-                const double *cq = c + q + l;
-                const double lo = (wc[0] * cq[0] + wc[1] * cq[nap]) + (wc[2] * cq[dv] + wc[3] * cq[dv + nap]);
-                const double hi = (wc[4] * cq[dw] + wc[5] * cq[dw + nap]) + (wc[6] * cq[dw + dv] + wc[7] * cq[dw + dv + nap]);
-                e[l] += (lo + hi) * p[q + l];
-            }
-        for (int w = SDP_LANES / 2; w >= 1; w /= 2)
-            for (int l = 0; l < w; ++l) e[l] += e[l + w];
-        const double v = it->g + e[0];
+        double acc = 0.0;
+        for (int64_t a = 0; a < nq * SDP_LANES; ++a) acc += j[a] * p[a];
+        job->E[i] = acc;
 #endif
-        nxt[it->dst] = v;
-        if (!isfinite(v)) bad = 1;
-        const double d = fabs(v - cur[it->dst]), m = fabs(v);
-        if (d > dmax) dmax = d;
-        if (m > jmax) jmax = m;
     }
-    (void)nap;
-    job->bdiff[b] = dmax;
-    job->bmax[b] = jmax;
-    job->bbad[b] = (uint8_t)bad;
 }
 
-SDP_HOT_FMA static int eval_range(void *ctx, int64_t begin, int64_t end)
+SDP_HOT_FMA static int entries_range(void *ctx, int64_t begin, int64_t end)
 {
     const eval_job *job = (const eval_job *)ctx;
     const int64_t nq = job->nap / SDP_LANES;
     for (int64_t b = begin; b < end; ++b) {
         switch (nq) {   /* up to 32 accelerations: constant trip counts */
-        case 1: eval_block(job, b, 1); break;
-        case 2: eval_block(job, b, 2); break;
-        case 3: eval_block(job, b, 3); break;
-        case 4: eval_block(job, b, 4); break;
-        default: eval_block(job, b, nq); break;
+        case 1: entries_block(job, b, 1); break;
+        case 2: entries_block(job, b, 2); break;
+        case 3: entries_block(job, b, 3); break;
+        case 4: entries_block(job, b, 4); break;
+        default: entries_block(job, b, nq); break;
         }
+    }
+    return BC_OK;
+}
+
+SDP_HOT_FMA static int blend_range(void *ctx, int64_t begin, int64_t end)
+{
+    const eval_job *job = (const eval_job *)ctx;
+    const double *restrict E = job->E, *restrict cur = job->cur;
+    double *restrict nxt = job->nxt;
+    for (int64_t b = begin; b < end; ++b) {
+        const int64_t i0 = b * SDP_EVAL_BLOCK;
+        const int64_t i1 = i0 + SDP_EVAL_BLOCK < job->nitems ? i0 + SDP_EVAL_BLOCK : job->nitems;
+        double dmax = 0.0, jmax = 0.0;
+        int bad = 0;
+        for (int64_t i = i0; i < i1; ++i) {
+            const sdp_item *it = job->items + i;
+            const double *w = it->w;
+            const int32_t *e = it->e;
+            const double lo = (w[0] * E[e[0]] + w[1] * E[e[1]]) + (w[2] * E[e[2]] + w[3] * E[e[3]]);
+            const double hi = (w[4] * E[e[4]] + w[5] * E[e[5]]) + (w[6] * E[e[6]] + w[7] * E[e[7]]);
+            const double v = it->g + (lo + hi);
+            nxt[it->dst] = v;
+            if (!isfinite(v)) bad = 1;
+            const double d = fabs(v - cur[it->dst]), m = fabs(v);
+            if (d > dmax) dmax = d;
+            if (m > jmax) jmax = m;
+        }
+        job->bdiff[b] = dmax;
+        job->bmax[b] = jmax;
+        job->bbad[b] = (uint8_t)bad;
     }
     return BC_OK;
 }
@@ -500,6 +501,59 @@ static double *sdp_vec_alloc(int64_t n)
     return x;
 }
 
+/*
+ * Items and entries of the policy pos, one speed iv at a time (the rows r = iv*na + ia of its
+ * states): mark[ia * G + q] is the entry of (r, q) or -1, reset after each speed.
+ */
+static void sdp_list_entries(const bc_sdp_problem *pb, const double *g, const int64_t *pos, int64_t nap, int32_t *mark,
+                             sdp_item *items, sdp_entry *entries, int64_t *nentries)
+{
+    const int64_t G = bc_sdp_ngrid3(pb), na = pb->na, ns = pb->ns, nv = pb->nv;
+    const int64_t sw = sdp_stride_w(pb), sv = sdp_stride_v(pb);
+    const int64_t off[8] = { 0, 1, sv, sv + 1, sw, sw + 1, sw + sv, sw + sv + 1 };   /* corner c = (w, v, soc) bits */
+    int64_t ni = 0, ne = 0;
+    for (int64_t iv = 0; iv < nv; ++iv) {
+        const int64_t e0 = ne;
+        for (int64_t iw = 0; iw < pb->nw; ++iw) {
+            const int64_t s0 = (iw * nv + iv) * ns * na;
+            for (int64_t s = s0; s < s0 + ns * na; ++s) {
+                const int64_t k = pos[s];
+                if (k < 0) continue;
+                const int64_t ia = s % na, base = pb->base[k];
+                sdp_item *it = items + ni++;
+                const double *t = pb->t + 3 * k;
+                const double uw = 1.0 - t[0], uv = 1.0 - t[1], us = 1.0 - t[2];
+                const double w00 = uw * uv, w01 = uw * t[1], w10 = t[0] * uv, w11 = t[0] * t[1];   /* (omega_e, v) */
+                it->w[0] = w00 * us;
+                it->w[1] = w00 * t[2];
+                it->w[2] = w01 * us;
+                it->w[3] = w01 * t[2];
+                it->w[4] = w10 * us;
+                it->w[5] = w10 * t[2];
+                it->w[6] = w11 * us;
+                it->w[7] = w11 * t[2];
+                it->g = g[k];
+                it->dst = (int32_t)sdp_pad_index(s, na, nap);
+                it->unused = 0;
+                for (int c = 0; c < 8; ++c) {
+                    const int64_t q = base + off[c];
+                    int32_t *m = mark + ia * G + q;
+                    if (*m < 0) {
+                        *m = (int32_t)ne;
+                        entries[ne].jrow = (int32_t)(q * nap);
+                        entries[ne].prow = (int32_t)((iv * na + ia) * nap);
+                        ++ne;
+                    }
+                    it->e[c] = *m;
+                }
+            }
+        }
+        for (int64_t i = e0; i < ne; ++i)   /* reset this speed's marks */
+            mark[(entries[i].prow / nap - iv * na) * G + entries[i].jrow / nap] = -1;
+    }
+    *nentries = ne;
+}
+
 int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *pos, double *J, int max_iter,
                     double tol, int *iters, double *resid, int nthreads, bc_err *err)
 {
@@ -509,9 +563,6 @@ int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *po
     const int64_t hi = G - 1 - sw - sv - 1;   /* the largest valid cell (all corners inside the grid) */
     *iters = 0;
     *resid = NAN;
-    if (G * nap > INT32_MAX || R * nap > INT32_MAX)
-        return bc_fail(err, BC_EVALUE, "sdp: %lld grid points x %lld accelerations exceed 2^31", (long long)G,
-                       (long long)nap);
     int64_t nlive = 0, nfill = 0;
     for (int64_t s = 0; s < S; ++s) {
         const int64_t k = pos[s];
@@ -523,43 +574,33 @@ int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *po
         if (k >= 0) ++nlive;
         else if (pb->fill_src != NULL && pb->fill_src[s] >= 0) ++nfill;
     }
+    if (G * nap > INT32_MAX || R * nap > INT32_MAX || 8 * nlive > INT32_MAX)
+        return bc_fail(err, BC_EVALUE, "sdp: %lld grid points x %lld accelerations (or %lld states) exceed the "
+                       "32-bit offsets of policy evaluation", (long long)G, (long long)nap, (long long)nlive);
     const int64_t nconst = S - nlive - nfill, nblock = (nlive + SDP_EVAL_BLOCK - 1) / SDP_EVAL_BLOCK;
     int st = BC_OK;
     sdp_item *items = malloc((size_t)(nlive > 0 ? nlive : 1) * sizeof *items);
+    sdp_entry *entries = malloc((size_t)(8 * nlive > 0 ? 8 * nlive : 1) * sizeof *entries);
+    int32_t *mark = malloc((size_t)(na * G) * sizeof *mark);
     int64_t *fill = malloc((size_t)(2 * nfill + nconst + 1) * sizeof *fill);   /* (dst, src) pairs, then dst */
     double *Pp = sdp_vec_alloc(R * nap);
     double *buf0 = sdp_vec_alloc(G * nap), *buf1 = sdp_vec_alloc(G * nap);
+    double *E = NULL;
     double *bdiff = malloc((size_t)(nblock + 1) * 2 * sizeof *bdiff);
     uint8_t *bbad = malloc((size_t)(nblock + 1));
-    if (items == NULL || fill == NULL || Pp == NULL || buf0 == NULL || buf1 == NULL || bdiff == NULL || bbad == NULL) {
+    if (items == NULL || entries == NULL || mark == NULL || fill == NULL || Pp == NULL || buf0 == NULL
+        || buf1 == NULL || bdiff == NULL || bbad == NULL) {
         st = bc_fail(err, BC_ENOMEM, "sdp: no memory for %lld states", (long long)S);
         goto done;
     }
     for (int64_t r = 0; r < R; ++r)
         for (int64_t a = 0; a < na; ++a) Pp[r * nap + a] = pb->P[r * na + a];
     int64_t *cfill = fill + 2 * nfill;
-    for (int64_t s = 0, i = 0, f = 0, c = 0; s < S; ++s) {
-        const int64_t k = pos[s], dst = sdp_pad_index(s, na, nap);
+    for (int64_t s = 0, f = 0, c = 0; s < S; ++s) {
+        const int64_t dst = sdp_pad_index(s, na, nap);
         buf0[dst] = J[s];
-        if (k >= 0) {
-            sdp_item *it = items + i++;
-            const double *t = pb->t + 3 * k;
-            const double uw = 1.0 - t[0], uv = 1.0 - t[1], us = 1.0 - t[2];
-            const double w00 = uw * uv, w01 = uw * t[1], w10 = t[0] * uv, w11 = t[0] * t[1];   /* (omega_e, v) */
-            it->w[0] = w00 * us;
-            it->w[1] = w00 * t[2];
-            it->w[2] = w01 * us;
-            it->w[3] = w01 * t[2];
-            it->w[4] = w10 * us;
-            it->w[5] = w10 * t[2];
-            it->w[6] = w11 * us;
-            it->w[7] = w11 * t[2];
-            it->g = g[k];
-            it->cell = (int32_t)(pb->base[k] * nap);
-            it->row = (int32_t)(sdp_row(pb, s) * nap);
-            it->dst = (int32_t)dst;
-            it->unused = 0;
-        } else if (pb->fill_src != NULL && pb->fill_src[s] >= 0) {
+        if (pos[s] >= 0) continue;
+        if (pb->fill_src != NULL && pb->fill_src[s] >= 0) {
             fill[2 * f] = dst;
             fill[2 * f + 1] = sdp_pad_index(pb->fill_src[s], na, nap);
             ++f;
@@ -567,12 +608,22 @@ int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *po
             cfill[c++] = dst;
         }
     }
-    eval_job job = { items, nlive, Pp, nap, sv * nap, sw * nap, buf0, buf1, bdiff, bdiff + nblock + 1, bbad };
+    for (int64_t q = 0; q < na * G; ++q) mark[q] = -1;
+    int64_t nent = 0;
+    sdp_list_entries(pb, g, pos, nap, mark, items, entries, &nent);
+    E = malloc((size_t)(nent > 0 ? nent : 1) * sizeof *E);
+    if (E == NULL) {
+        st = bc_fail(err, BC_ENOMEM, "sdp: no memory for %lld states", (long long)S);
+        goto done;
+    }
+    eval_job job = { items, nlive, entries, nent, Pp, nap, E, buf0, buf1, bdiff, bdiff + nblock + 1, bbad };
+    const int64_t nblock_e = (nent + SDP_EVAL_BLOCK - 1) / SDP_EVAL_BLOCK;
     double *cur = buf0, *nxt = buf1;   /* Jacobi sweeps, swapping the two buffers */
     for (int it = 0; it < max_iter; ++it) {
         job.cur = cur;
         job.nxt = nxt;
-        st = bc_parallel_for(nthreads, nblock, 1, eval_range, &job);
+        st = bc_parallel_for(nthreads, nblock_e, 1, entries_range, &job);
+        if (st == BC_OK) st = bc_parallel_for(nthreads, nblock, 1, blend_range, &job);
         if (st != BC_OK) {
             bc_fail(err, st, "sdp: policy evaluation failed");
             break;
@@ -611,10 +662,13 @@ int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *po
 done:
     free(bbad);
     free(bdiff);
+    free(E);
     free(buf1);
     free(buf0);
     free(Pp);
     free(fill);
+    free(mark);
+    free(entries);
     free(items);
     return st;
 }
