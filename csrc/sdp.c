@@ -518,6 +518,10 @@ static void sdp_list_entries(const bc_sdp_problem *pb, const double *g, const in
             const int64_t s0 = (iw * nv + iv) * ns * na;
             for (int64_t s = s0; s < s0 + ns * na; ++s) {
                 const int64_t k = pos[s];
+                if (s + 16 < s0 + ns * na && pos[s + 16] >= 0) {   /* scattered pairs: fetch ahead */
+                    __builtin_prefetch(pb->t + 3 * pos[s + 16]);
+                    __builtin_prefetch(g + pos[s + 16]);
+                }
                 if (k < 0) continue;
                 const int64_t ia = s % na, base = pb->base[k];
                 sdp_item *it = items + ni++;
@@ -569,6 +573,13 @@ int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *po
         if (pb->indptr[s + 1] == pb->indptr[s] ? k != -1 : (k < pb->indptr[s] || k >= pb->indptr[s + 1] || k >= nnz))
             return bc_fail(err, BC_EVALUE, "policy: pair %lld is not admissible at state %lld", (long long)k,
                            (long long)s);
+        /* the policy's pairs are scattered over the pair arrays: fetch ahead what the listing reads */
+        const int64_t kp = s + SDP_PREFETCH < S ? pos[s + SDP_PREFETCH] : -1;
+        if (kp >= pb->indptr[s + SDP_PREFETCH] && kp < pb->indptr[s + SDP_PREFETCH + 1]) {
+            __builtin_prefetch(pb->base + kp);
+            __builtin_prefetch(pb->t + 3 * kp);
+            __builtin_prefetch(g + kp);
+        }
         if (k >= 0 && (pb->base[k] < 0 || pb->base[k] > hi))
             return bc_fail(err, BC_EVALUE, "base: pair %lld has no cell on the grid", (long long)k);
         if (k >= 0) ++nlive;
