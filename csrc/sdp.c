@@ -395,12 +395,12 @@ typedef double sdp_vec __attribute__((vector_size(SDP_LANES * sizeof(double))));
 #endif
 
 typedef struct {
-    double w[8];    /* trilinear weight of corner c = (omega_e bit << 2) | (v bit << 1) | soc bit */
+    double t[3];    /* the pair's weights along omega_e, v, soc */
     double g;       /* stage cost of the policy's pair */
-    int32_t e[8];   /* the entry E[r(s), cell + off_c] of each corner */
+    int32_t e[8];   /* the entry E[r(s), cell + off_c] of corner c = (omega_e bit << 2) | (v bit << 1) | soc bit */
     int32_t dst;    /* the state's padded index (s / na) * nap + s % na */
     int32_t unused;
-} sdp_item;
+} sdp_item;   /* 72 bytes: the weights are recomputed per sweep (cheaper than streaming 40 more bytes) */
 
 typedef struct {
     int32_t jrow;   /* offset of the row J[q, .] in the padded J: q * nap */
@@ -474,10 +474,12 @@ SDP_HOT_FMA static int blend_range(void *ctx, int64_t begin, int64_t end)
         int bad = 0;
         for (int64_t i = i0; i < i1; ++i) {
             const sdp_item *it = job->items + i;
-            const double *w = it->w;
+            const double *t = it->t;
             const int32_t *e = it->e;
-            const double lo = (w[0] * E[e[0]] + w[1] * E[e[1]]) + (w[2] * E[e[2]] + w[3] * E[e[3]]);
-            const double hi = (w[4] * E[e[4]] + w[5] * E[e[5]]) + (w[6] * E[e[6]] + w[7] * E[e[7]]);
+            const double uw = 1.0 - t[0], uv = 1.0 - t[1], us = 1.0 - t[2];
+            const double w00 = uw * uv, w01 = uw * t[1], w10 = t[0] * uv, w11 = t[0] * t[1];   /* (omega_e, v) */
+            const double lo = (w00 * us * E[e[0]] + w00 * t[2] * E[e[1]]) + (w01 * us * E[e[2]] + w01 * t[2] * E[e[3]]);
+            const double hi = (w10 * us * E[e[4]] + w10 * t[2] * E[e[5]]) + (w11 * us * E[e[6]] + w11 * t[2] * E[e[7]]);
             const double v = it->g + (lo + hi);
             nxt[it->dst] = v;
             if (!isfinite(v)) bad = 1;
@@ -525,17 +527,7 @@ static void sdp_list_entries(const bc_sdp_problem *pb, const double *g, const in
                 if (k < 0) continue;
                 const int64_t ia = s % na, base = pb->base[k];
                 sdp_item *it = items + ni++;
-                const double *t = pb->t + 3 * k;
-                const double uw = 1.0 - t[0], uv = 1.0 - t[1], us = 1.0 - t[2];
-                const double w00 = uw * uv, w01 = uw * t[1], w10 = t[0] * uv, w11 = t[0] * t[1];   /* (omega_e, v) */
-                it->w[0] = w00 * us;
-                it->w[1] = w00 * t[2];
-                it->w[2] = w01 * us;
-                it->w[3] = w01 * t[2];
-                it->w[4] = w10 * us;
-                it->w[5] = w10 * t[2];
-                it->w[6] = w11 * us;
-                it->w[7] = w11 * t[2];
+                for (int d = 0; d < 3; ++d) it->t[d] = pb->t[3 * k + d];
                 it->g = g[k];
                 it->dst = (int32_t)sdp_pad_index(s, na, nap);
                 it->unused = 0;
