@@ -491,7 +491,7 @@ class SDPSolver:
         hist = {k.name: [] for k in fields(SDPHistory)}
         t_imp = t_eval = 0.0
         t_start = time.perf_counter()
-        pair_old = None
+        pair_old = c_old = None
         converged = False
         backups = 0
         m = options.max_eval_iter if options.method == "mpi" else 0
@@ -520,8 +520,9 @@ class SDPSolver:
                 t_eval += time.perf_counter() - t1
                 d, a = np.max(np.abs(Jt - J)), np.max(np.abs(Jt))
                 dJ = float(d / a) if d > 0 else 0.0
-                du = self._control_change(pair, pair_old, uval)
-                J, pair_old = Jt, pair
+                c_new = self.control_ids(pair)
+                du = self._control_change(c_new, c_old, uval)
+                J, pair_old, c_old = Jt, pair, c_new
                 elapsed = time.perf_counter() - t_start
                 for k, val in zip(hist, (dJ, du, sweeps, resid, elapsed)):
                     hist[k].append(val)
@@ -544,12 +545,12 @@ class SDPSolver:
                               float("nan"), res)
         return res
 
-    def _control_change(self, pair, pair_old, uval) -> float:
-        if pair_old is None:
+    def _control_change(self, c_new, c_old, uval) -> float:
+        """Control change between the control ids ``c_old`` (None before the first) and ``c_new``."""
+        if c_old is None:
             return float("inf")
-        c_new, c_old = self.control_ids(pair), self.control_ids(pair_old)
         if uval is None:
-            return float(np.mean(c_new != c_old))
+            return float(np.count_nonzero(c_new != c_old) / c_new.size)
         live = c_new >= 0          # states without controls never change
         u_new, u_old = uval[c_new[live]], uval[c_old[live]]
         if u_new.size == 0:
