@@ -38,7 +38,7 @@
 #define SDP_HOT_FMA
 #endif
 
-#define SDP_PREFETCH 64   /* pairs ahead: the pair arrays stream from memory */
+#define SDP_PREFETCH 192   /* pairs ahead: the pair arrays stream from memory */
 
 /* ---- index helpers ---------------------------------------------------------------------- */
 
