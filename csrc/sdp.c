@@ -505,13 +505,15 @@ static double *sdp_vec_alloc(int64_t n)
 
 /*
  * Items and entries of the policy pos, one speed iv at a time (the rows r = iv*na + ia of its
- * states): mark[ia * G + q] is the entry of (r, q) or -1, reset after each speed.
+ * states): mark[ia * G + q] is the entry of (r, q) or -1, reset after each speed.  Returns -1, or a
+ * pair without a cell on the grid (checked before its corners are used).
  */
-static void sdp_list_entries(const bc_sdp_problem *pb, const double *g, const int64_t *pos, int64_t nap, int32_t *mark,
-                             sdp_item *items, sdp_entry *entries, int64_t *nentries)
+static int64_t sdp_list_entries(const bc_sdp_problem *pb, const double *g, const int64_t *pos, int64_t nap,
+                                int32_t *mark, sdp_item *items, sdp_entry *entries, int64_t *nentries)
 {
     const int64_t G = bc_sdp_ngrid3(pb), na = pb->na, ns = pb->ns, nv = pb->nv;
     const int64_t sw = sdp_stride_w(pb), sv = sdp_stride_v(pb);
+    const int64_t hi = G - 1 - sw - sv - 1;   /* the largest valid cell (all corners inside the grid) */
     const int64_t off[8] = { 0, 1, sv, sv + 1, sw, sw + 1, sw + sv, sw + sv + 1 };   /* corner c = (w, v, soc) bits */
     int64_t ni = 0, ne = 0;
     for (int64_t iv = 0; iv < nv; ++iv) {
@@ -520,12 +522,14 @@ static void sdp_list_entries(const bc_sdp_problem *pb, const double *g, const in
             const int64_t s0 = (iw * nv + iv) * ns * na;
             for (int64_t s = s0; s < s0 + ns * na; ++s) {
                 const int64_t k = pos[s];
-                if (s + 16 < s0 + ns * na && pos[s + 16] >= 0) {   /* scattered pairs: fetch ahead */
-                    __builtin_prefetch(pb->t + 3 * pos[s + 16]);
-                    __builtin_prefetch(g + pos[s + 16]);
+                if (s + 48 < s0 + ns * na && pos[s + 48] >= 0) {   /* scattered pairs: fetch ahead */
+                    __builtin_prefetch(pb->t + 3 * pos[s + 48]);
+                    __builtin_prefetch(g + pos[s + 48]);
+                    __builtin_prefetch(pb->base + pos[s + 48]);
                 }
                 if (k < 0) continue;
                 const int64_t ia = s % na, base = pb->base[k];
+                if (base < 0 || base > hi) return k;
                 sdp_item *it = items + ni++;
                 for (int d = 0; d < 3; ++d) it->t[d] = pb->t[3 * k + d];
                 it->g = g[k];
@@ -548,6 +552,7 @@ static void sdp_list_entries(const bc_sdp_problem *pb, const double *g, const in
             mark[(entries[i].prow / nap - iv * na) * G + entries[i].jrow / nap] = -1;
     }
     *nentries = ne;
+    return -1;
 }
 
 int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *pos, double *J, int max_iter,
@@ -555,8 +560,7 @@ int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *po
 {
     const int64_t S = bc_sdp_nstates(pb), G = bc_sdp_ngrid3(pb), na = pb->na, R = pb->nv * pb->na;
     const int64_t nap = (na + SDP_LANES - 1) / SDP_LANES * SDP_LANES;
-    const int64_t sw = sdp_stride_w(pb), sv = sdp_stride_v(pb), nnz = bc_sdp_nnz(pb);
-    const int64_t hi = G - 1 - sw - sv - 1;   /* the largest valid cell (all corners inside the grid) */
+    const int64_t nnz = bc_sdp_nnz(pb);
     *iters = 0;
     *resid = NAN;
     int64_t nlive = 0, nfill = 0;
@@ -565,16 +569,7 @@ int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *po
         if (pb->indptr[s + 1] == pb->indptr[s] ? k != -1 : (k < pb->indptr[s] || k >= pb->indptr[s + 1] || k >= nnz))
             return bc_fail(err, BC_EVALUE, "policy: pair %lld is not admissible at state %lld", (long long)k,
                            (long long)s);
-        /* the policy's pairs are scattered over the pair arrays: fetch ahead what the listing reads */
-        const int64_t kp = s + SDP_PREFETCH < S ? pos[s + SDP_PREFETCH] : -1;
-        if (kp >= pb->indptr[s + SDP_PREFETCH] && kp < pb->indptr[s + SDP_PREFETCH + 1]) {
-            __builtin_prefetch(pb->base + kp);
-            __builtin_prefetch(pb->t + 3 * kp);
-            __builtin_prefetch(g + kp);
-        }
-        if (k >= 0 && (pb->base[k] < 0 || pb->base[k] > hi))
-            return bc_fail(err, BC_EVALUE, "base: pair %lld has no cell on the grid", (long long)k);
-        if (k >= 0) ++nlive;
+        if (k >= 0) ++nlive;   /* (its cell is checked when the pairs are listed) */
         else if (pb->fill_src != NULL && pb->fill_src[s] >= 0) ++nfill;
     }
     if (G * nap > INT32_MAX || R * nap > INT32_MAX || 8 * nlive > INT32_MAX)
@@ -613,7 +608,11 @@ int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *po
     }
     for (int64_t q = 0; q < na * G; ++q) mark[q] = -1;
     int64_t nent = 0;
-    sdp_list_entries(pb, g, pos, nap, mark, items, entries, &nent);
+    const int64_t kbad = sdp_list_entries(pb, g, pos, nap, mark, items, entries, &nent);
+    if (kbad >= 0) {
+        st = bc_fail(err, BC_EVALUE, "base: pair %lld has no cell on the grid", (long long)kbad);
+        goto done;
+    }
     E = malloc((size_t)(nent > 0 ? nent : 1) * sizeof *E);
     if (E == NULL) {
         st = bc_fail(err, BC_ENOMEM, "sdp: no memory for %lld states", (long long)S);
