@@ -245,7 +245,6 @@ typedef struct {
     const double *Jt;   /* J transposed to (na, G) */
     double *Jnew;
     int64_t *pos;
-    int64_t bad_pair;   /* written only by the worker that finds a pair without a cell (-1: none) */
 } improve_job;
 
 static inline int64_t sdp_speed_of_task(int64_t j, int64_t nv) { return j % 2 == 0 ? j / 2 : nv - 1 - j / 2; }
@@ -277,7 +276,7 @@ SDP_HOT_FMA static void contract_speed(const bc_sdp_problem *pb, const double *J
 
 SDP_HOT_FMA static int improve_range(void *ctx, int64_t begin, int64_t end)
 {
-    improve_job *job = (improve_job *)ctx;
+    const improve_job *job = (const improve_job *)ctx;
     const bc_sdp_problem *pb = job->pb;
     const int64_t G = bc_sdp_ngrid3(pb), sw = sdp_stride_w(pb), sv = sdp_stride_v(pb), nnz = bc_sdp_nnz(pb);
     const int64_t na = pb->na, ns = pb->ns, nv = pb->nv;
@@ -304,7 +303,6 @@ SDP_HOT_FMA static int improve_range(void *ctx, int64_t begin, int64_t end)
                     __builtin_prefetch(pb->base + kp);
                     const int32_t b = pb->base[k];
                     if ((uint32_t)b > hi) {   /* the one check of the cells: before the read */
-                        job->bad_pair = k;
                         status = BC_EVALUE;
                         break;
                     }
@@ -349,11 +347,14 @@ int bc_sdp_improve(const bc_sdp_problem *pb, const double *g, const double *J, d
                        (long long)G);
     for (int64_t q = 0; q < G; ++q)
         for (int64_t a = 0; a < pb->na; ++a) Jt[a * G + q] = J[q * pb->na + a];
-    improve_job job = { pb, g, Jt, Jnew, pos, -1 };
+    improve_job job = { pb, g, Jt, Jnew, pos };
     int st = bc_parallel_for(nthreads, pb->nv, 1, improve_range, &job);
     if (st == BC_OK) sdp_fill(pb, Jnew);
-    if (st == BC_EVALUE) {
-        bc_fail(err, BC_EVALUE, "base: pair %lld has no cell on the grid", (long long)job.bad_pair);
+    if (st == BC_EVALUE) {   /* name the first pair without a cell (a serial scan, on this path only) */
+        const int64_t nnz = bc_sdp_nnz(pb), hi = G - 1 - sdp_stride_w(pb) - sdp_stride_v(pb) - 1;
+        int64_t k = 0;
+        while (k < nnz && pb->base[k] >= 0 && pb->base[k] <= hi) ++k;
+        bc_fail(err, BC_EVALUE, "base: pair %lld has no cell on the grid", (long long)k);
     } else if (st == BC_ESOLVER) {
         for (int64_t s = 0; s < S; ++s)
             if (!isfinite(Jnew[s])) {
