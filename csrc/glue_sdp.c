@@ -3,8 +3,9 @@
  *
  *   sdp_locate(grids3, next_state, nthreads)                       -> (base int32, t (nnz, 3), nclamped)
  *   sdp_reachable(grids3, na, indptr, base, t, P, p_off)           -> reach uint8 (S,)
- *   sdp_improve(grids3, na, indptr, controls, base, t, P, p_off, empty_cost, fill_src, g, J, nthreads)
- *                                                                 -> (Jnew, pos int64)
+ *   sdp_improve(grids3, na, indptr, controls, base, t, P, p_off, empty_cost, fill_src, g, J, nthreads[, ctrl])
+ *                                                                 -> (Jnew, pos int64); ctrl: optional int32 (S,)
+ *                                                                    output, the control id of pos (-1: none)
  *   sdp_evaluate(grids3, na, indptr, controls, base, t, P, p_off, empty_cost, fill_src, g, pos, J, max_iter, tol,
  *                nthreads)
  *                                                                 -> (J, iters, resid)
@@ -217,9 +218,9 @@ static PyObject *py_sdp_improve(PyObject *module, PyObject *args)
     Py_ssize_t na;
     int nthreads;
     double empty_cost;
-    PyObject *fill_obj;
-    if (!PyArg_ParseTuple(args, "OnOOOOOOdOOOi", &grids, &na, &indptr, &controls, &base, &t, &P, &p_off,
-                          &empty_cost, &fill_obj, &g_obj, &J_obj, &nthreads))
+    PyObject *fill_obj, *ctrl_obj = Py_None;
+    if (!PyArg_ParseTuple(args, "OnOOOOOOdOOOi|O", &grids, &na, &indptr, &controls, &base, &t, &P, &p_off,
+                          &empty_cost, &fill_obj, &g_obj, &J_obj, &nthreads, &ctrl_obj))
         return NULL;
     sdp_arrays a;
     bc_sdp_problem pb;
@@ -242,12 +243,23 @@ static PyObject *py_sdp_improve(PyObject *module, PyObject *args)
     Jnew = (PyArrayObject *)PyArray_SimpleNew(1, &S, NPY_FLOAT64);
     pos = (PyArrayObject *)PyArray_SimpleNew(1, &S, NPY_INT64);
     if (Jnew == NULL || pos == NULL) goto fail;
+    int32_t *ctrl = NULL;   /* optional output: a writeable C-contiguous int32 array of S entries */
+    if (ctrl_obj != Py_None) {
+        if (!PyArray_Check(ctrl_obj) || PyArray_TYPE((PyArrayObject *)ctrl_obj) != NPY_INT32
+            || PyArray_NDIM((PyArrayObject *)ctrl_obj) != 1 || PyArray_DIM((PyArrayObject *)ctrl_obj, 0) != S
+            || !PyArray_ISCARRAY((PyArrayObject *)ctrl_obj)) {
+            PyErr_Format(PyExc_ValueError, "ctrl: expected a writeable C-contiguous int32 array of %zd entries",
+                         (Py_ssize_t)S);
+            goto fail;
+        }
+        ctrl = (int32_t *)PyArray_DATA((PyArrayObject *)ctrl_obj);
+    }
     bc_err err;
     bc_err_clear(&err);
     int st;
     Py_BEGIN_ALLOW_THREADS
     st = bc_sdp_improve(&pb, (const double *)PyArray_DATA(g), (const double *)PyArray_DATA(J),
-                        (double *)PyArray_DATA(Jnew), (int64_t *)PyArray_DATA(pos), nthreads, &err);
+                        (double *)PyArray_DATA(Jnew), (int64_t *)PyArray_DATA(pos), ctrl, nthreads, &err);
     Py_END_ALLOW_THREADS
     if (st != BC_OK) {
         bc_raise(module, &err, (PyObject *)J);
@@ -331,8 +343,8 @@ PyMethodDef bc_sdp_methods[] = {
     { "sdp_reachable", py_sdp_reachable, METH_VARARGS,
       "sdp_reachable(grids3, na, indptr, base, t, P, p_off) -> uint8 (S,): 1 where vehicle-off is reachable." },
     { "sdp_improve", py_sdp_improve, METH_VARARGS,
-      "sdp_improve(grids3, na, indptr, controls, base, t, P, p_off, empty_cost, fill_src, g, J, nthreads)"
-      " -> (T J, argmin pairs)." },
+      "sdp_improve(grids3, na, indptr, controls, base, t, P, p_off, empty_cost, fill_src, g, J, nthreads[, ctrl])"
+      " -> (T J, argmin pairs); ctrl (int32 (S,)) receives the control ids of the pairs." },
     { "sdp_evaluate", py_sdp_evaluate, METH_VARARGS,
       "sdp_evaluate(grids3, na, indptr, controls, base, t, P, p_off, empty_cost, fill_src, g, pos, J, max_iter, tol,"
       " nthreads)"

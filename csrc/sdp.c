@@ -245,6 +245,7 @@ typedef struct {
     const double *Jt;   /* J transposed to (na, G) */
     double *Jnew;
     int64_t *pos;
+    int32_t *ctrl;      /* NULL, or the control id of pos (-1 without controls) */
 } improve_job;
 
 static inline int64_t sdp_speed_of_task(int64_t j, int64_t nv) { return j % 2 == 0 ? j / 2 : nv - 1 - j / 2; }
@@ -320,6 +321,7 @@ SDP_HOT_FMA static int improve_range(void *ctx, int64_t begin, int64_t end)
                 if (status == BC_EVALUE) break;
                 job->Jnew[s] = kbest >= 0 ? best : (pb->indptr[s + 1] == pb->indptr[s] ? pb->empty_cost : NAN);
                 job->pos[s] = kbest;
+                if (job->ctrl != NULL) job->ctrl[s] = kbest >= 0 ? cbest : -1;
                 if (!isfinite(job->Jnew[s])) status = BC_ESOLVER;
             }
         }
@@ -338,7 +340,7 @@ static void sdp_fill(const bc_sdp_problem *pb, double *J)
 }
 
 int bc_sdp_improve(const bc_sdp_problem *pb, const double *g, const double *J, double *Jnew, int64_t *pos,
-                   int nthreads, bc_err *err)
+                   int32_t *ctrl, int nthreads, bc_err *err)
 {
     const int64_t S = bc_sdp_nstates(pb), G = bc_sdp_ngrid3(pb);
     double *Jt = malloc((size_t)(G * pb->na) * sizeof *Jt);
@@ -347,7 +349,7 @@ int bc_sdp_improve(const bc_sdp_problem *pb, const double *g, const double *J, d
                        (long long)G);
     for (int64_t q = 0; q < G; ++q)
         for (int64_t a = 0; a < pb->na; ++a) Jt[a * G + q] = J[q * pb->na + a];
-    improve_job job = { pb, g, Jt, Jnew, pos };
+    improve_job job = { pb, g, Jt, Jnew, pos, ctrl };
     int st = bc_parallel_for(nthreads, pb->nv, 1, improve_range, &job);
     if (st == BC_OK) sdp_fill(pb, Jnew);
     if (st == BC_EVALUE) {   /* name the first pair without a cell (a serial scan, on this path only) */

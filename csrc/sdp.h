@@ -81,11 +81,12 @@ int bc_sdp_reachable(const bc_sdp_problem *pb, uint8_t *reach, int64_t *nunreach
 
 /*
  * Policy improvement (eq. 3.21): Jnew = T J and pos[s] = the pair attaining the minimum (-1 and
- * empty_cost for a state without admissible controls).
+ * empty_cost for a state without admissible controls); ctrl (NULL or nstates) receives the control
+ * id of pos[s] (-1 without controls), which the kernel has at hand (the tie-breaking reads it).
  * J and Jnew have nstates entries; a NaN or inf Q is an error (BC_ESOLVER).
  */
 int bc_sdp_improve(const bc_sdp_problem *pb, const double *g, const double *J, double *Jnew, int64_t *pos,
-                   int nthreads, bc_err *err);
+                   int32_t *ctrl, int nthreads, bc_err *err);
 
 /*
  * Truncated policy evaluation (eq. 3.20): J <- T_mu J repeated until

@@ -74,6 +74,13 @@ def test_ties_go_to_the_lowest_control_id():
         d["stage_cost"], **TIGHT)
     np.testing.assert_allclose(res.cost_to_go, ref.cost_to_go, rtol=1e-12)
     np.testing.assert_array_equal(res.policy, ref.policy)
+    # the control ids the kernel reports with the argmin are those of the pairs it picked
+    J = np.random.default_rng(1).uniform(0, 2, solver.n_states)
+    ids = np.full(solver.n_states, 7, dtype=np.int32)
+    _, pair = solver._improve(solver._costs(g), J, ids)
+    np.testing.assert_array_equal(ids, solver.control_ids(pair))
+    with pytest.raises(ValueError, match="ctrl: expected"):
+        solver._improve(solver._costs(g), J, np.zeros(solver.n_states, dtype=np.int64))
 
 
 @pytest.mark.parametrize("seed,p_off_everywhere", [(3, False), (7, False), (11, True)])

@@ -422,9 +422,10 @@ class SDPSolver:
     def _penalty(self) -> float:
         return 0.0 if self.empty_cost is None else self.empty_cost
 
-    def _improve(self, g, J):
+    def _improve(self, g, J, ctrl=None):
+        """``(T J, argmin pairs)``; ``ctrl`` (int32 (S,)), if given, receives the pairs' control ids."""
         return _core.sdp_improve(self.axes[:3], self.shape[3], self.indptr, self.controls, self.base, self.t,
-                                 self.P, self.p_off, self._penalty, self._fill_src, g, J, get_num_threads())
+                                 self.P, self.p_off, self._penalty, self._fill_src, g, J, get_num_threads(), ctrl)
 
     def _evaluate(self, g, pair, J, max_iter, tol):
         return _core.sdp_evaluate(self.axes[:3], self.shape[3], self.indptr, self.controls, self.base, self.t,
@@ -502,7 +503,8 @@ class SDPSolver:
             for it in range(1, options.max_iter + 1):
                 t0 = time.perf_counter()
                 try:
-                    Jt, pair = self._improve(g, J)
+                    c_new = np.empty(self.n_states, dtype=np.int32)   # = self.control_ids(pair)
+                    Jt, pair = self._improve(g, J, c_new)
                 except SolverError as exc:
                     raise SolverError(str(exc), float("nan"),
                                       self._result(J, pair_old, False, it - 1, backups, hist, {})) from None
@@ -520,7 +522,6 @@ class SDPSolver:
                 t_eval += time.perf_counter() - t1
                 d, a = np.max(np.abs(Jt - J)), np.max(np.abs(Jt))
                 dJ = float(d / a) if d > 0 else 0.0
-                c_new = self.control_ids(pair)
                 du = self._control_change(c_new, c_old, uval)
                 J, pair_old, c_old = Jt, pair, c_new
                 elapsed = time.perf_counter() - t_start
