@@ -12,9 +12,12 @@
  * Boundary conditions: next states are clamped to the grid on each axis (t = 0 or 1 at an edge);
  * the off state contributes nothing (its cost-to-go is 0), so rows of P may sum to less than one.
  *
- * Improvement first contracts the chain: H[r, g] = sum_a' P[r, a'] J[g, a'] (nv*na x nw*nv*ns values),
- * so each pair then costs one trilinear interpolation of H[r(s), .] instead of na of them.
- * Evaluation touches one pair per state and interpolates J directly.
+ * Improvement contracts the chain one vehicle speed at a time, Hb[ia, g] = sum_a' P[iv, ia, a'] J[g, a']
+ * (na x nw*nv*ns values, in L2 while the states of that speed use it), so each pair then costs one
+ * trilinear interpolation of Hb[ia(s), .] instead of na of them.  Evaluation lists, once per
+ * policy, the distinct contracted values E[r, g] its states read (~70,000 for ~950,000 corner
+ * reads on the PHEV grid); each sweep computes those (dot products over a', vectorised on a
+ * zero-padded J) and blends eight per state.
  */
 #include "sdp.h"
 
@@ -27,14 +30,15 @@
 #include "interp.h"
 
 /*
- * The sweeps are built twice on x86-64 Linux with GCC: for AVX2 and for the baseline, picked at
- * load time (ifunc), so the build flags stay portable.
+ * The sweeps are built three times on x86-64 Linux with GCC: for x86-64-v4 (AVX-512), x86-64-v3
+ * (AVX2 + FMA) and the baseline, picked at load time (ifunc), so the build flags stay portable.
+ * Multiply-adds may be fused (fp-contract=fast; ISO C mode turns that off by default): the clones
+ * then round differently in the last bit (~1e-16 relative), each deterministically.
  */
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
-#define SDP_HOT __attribute__((target_clones("avx2", "default")))
-#define SDP_HOT_FMA __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), optimize("fp-contract=fast")))
+#define SDP_HOT_FMA __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), \
+                                   optimize("fp-contract=fast")))
 #else
-#define SDP_HOT
 #define SDP_HOT_FMA
 #endif
 
