@@ -8,7 +8,7 @@ cost is the blended energy cost (eq. 3.6-3.7, beta = 0.8).
 ``phev_solve`` times one modified-policy-iteration solve with the thesis's tolerances (1 %, at most 30
 evaluation sweeps per policy) in C and in the vectorised NumPy twin of the same algorithm
 (:func:`battctl.slow.sdp.solve_mpi`, what the thesis did in Matlab); ``phev_solve_tight`` times the
-C solve with the PHEV defaults (:data:`battctl.control.phev.PHEV_OPTIONS`, about 50x more backups),
+C solve with the PHEV defaults (:data:`battctl.control.phev.PHEV_OPTIONS`, about 27x more backups),
 whose NumPy counterpart would take hours.
 """
 from __future__ import annotations
