@@ -3,13 +3,15 @@
  *
  *   sdp_locate(grids3, next_state, nthreads)                       -> (base int32, t (nnz, 3), nclamped)
  *   sdp_reachable(grids3, na, indptr, base, t, P, p_off)           -> reach uint8 (S,)
- *   sdp_improve(grids3, na, indptr, controls, base, t, P, p_off, empty_cost, fill_src, g, J, nthreads)
- *                                                                 -> (Jnew, pos int64)
+ *   sdp_improve(grids3, na, indptr, controls, base, t, P, p_off, empty_cost, fill_src, g, J, nthreads[, ctrl])
+ *                                                                 -> (Jnew, pos int64); ctrl: optional int32 (S,)
+ *                                                                    output, the control id of pos (-1: none)
  *   sdp_evaluate(grids3, na, indptr, controls, base, t, P, p_off, empty_cost, fill_src, g, pos, J, max_iter, tol,
  *                nthreads)
  *                                                                 -> (J, iters, resid)
  * grids3 is the tuple (omega_e, v, soc).  The Python class validates everything; this glue re-checks
- * shapes, indptr, cells and positions (O(nnz), cheap beside a sweep) so that no call reads out of bounds.
+ * shapes and indptr (O(states)), and the kernels check every cell and position before they read it,
+ * so that no call reads out of bounds.
  */
 #include "glue_common.h"
 #include "sdp.h"
@@ -52,7 +54,7 @@ static int sdp_grids(PyObject *grids, sdp_arrays *a, bc_sdp_problem *pb)
 
 /* Fill and check the whole problem (grids, CSR structure, cells, chain). */
 static int sdp_problem_from(PyObject *grids, Py_ssize_t na, PyObject *indptr, PyObject *controls, PyObject *base,
-                            PyObject *t, PyObject *P, PyObject *p_off, int full, sdp_arrays *a, bc_sdp_problem *pb)
+                            PyObject *t, PyObject *P, PyObject *p_off, int level, sdp_arrays *a, bc_sdp_problem *pb)
 {
     memset(a, 0, sizeof *a);
     memset(pb, 0, sizeof *pb);
@@ -97,7 +99,7 @@ static int sdp_problem_from(PyObject *grids, Py_ssize_t na, PyObject *indptr, Py
     pb->p_off = (const double *)PyArray_DATA(a->p_off);
     bc_err err;
     bc_err_clear(&err);
-    if (bc_sdp_check(pb, nnz, full, &err) != BC_OK) {
+    if (bc_sdp_check(pb, nnz, level, &err) != BC_OK) {
         PyErr_SetString(PyExc_ValueError, err.msg);
         return -1;
     }
@@ -156,7 +158,7 @@ static PyObject *py_sdp_reachable(PyObject *module, PyObject *args)
     sdp_arrays a;
     bc_sdp_problem pb;
     PyArrayObject *reach = NULL;
-    if (sdp_problem_from(grids, na, indptr, Py_None, base, t, P, p_off, 1, &a, &pb) < 0) goto fail;
+    if (sdp_problem_from(grids, na, indptr, Py_None, base, t, P, p_off, BC_SDP_CHECK_FULL, &a, &pb) < 0) goto fail;
     npy_intp S = (npy_intp)bc_sdp_nstates(&pb);
     reach = (PyArrayObject *)PyArray_SimpleNew(1, &S, NPY_UINT8);
     if (reach == NULL) goto fail;
@@ -216,9 +218,9 @@ static PyObject *py_sdp_improve(PyObject *module, PyObject *args)
     Py_ssize_t na;
     int nthreads;
     double empty_cost;
-    PyObject *fill_obj;
-    if (!PyArg_ParseTuple(args, "OnOOOOOOdOOOi", &grids, &na, &indptr, &controls, &base, &t, &P, &p_off,
-                          &empty_cost, &fill_obj, &g_obj, &J_obj, &nthreads))
+    PyObject *fill_obj, *ctrl_obj = Py_None;
+    if (!PyArg_ParseTuple(args, "OnOOOOOOdOOOi|O", &grids, &na, &indptr, &controls, &base, &t, &P, &p_off,
+                          &empty_cost, &fill_obj, &g_obj, &J_obj, &nthreads, &ctrl_obj))
         return NULL;
     sdp_arrays a;
     bc_sdp_problem pb;
@@ -227,7 +229,7 @@ static PyObject *py_sdp_improve(PyObject *module, PyObject *args)
         PyErr_SetString(PyExc_TypeError, "controls: required");
         return NULL;
     }
-    if (sdp_problem_from(grids, na, indptr, controls, base, t, P, p_off, 0, &a, &pb) < 0) goto fail;
+    if (sdp_problem_from(grids, na, indptr, controls, base, t, P, p_off, BC_SDP_CHECK_CSR, &a, &pb) < 0) goto fail;
     pb.empty_cost = empty_cost;
     npy_intp S = (npy_intp)bc_sdp_nstates(&pb), nnz = (npy_intp)bc_sdp_nnz(&pb);
     if (fill_obj != Py_None) {
@@ -241,12 +243,23 @@ static PyObject *py_sdp_improve(PyObject *module, PyObject *args)
     Jnew = (PyArrayObject *)PyArray_SimpleNew(1, &S, NPY_FLOAT64);
     pos = (PyArrayObject *)PyArray_SimpleNew(1, &S, NPY_INT64);
     if (Jnew == NULL || pos == NULL) goto fail;
+    int32_t *ctrl = NULL;   /* optional output: a writeable C-contiguous int32 array of S entries */
+    if (ctrl_obj != Py_None) {
+        if (!PyArray_Check(ctrl_obj) || PyArray_TYPE((PyArrayObject *)ctrl_obj) != NPY_INT32
+            || PyArray_NDIM((PyArrayObject *)ctrl_obj) != 1 || PyArray_DIM((PyArrayObject *)ctrl_obj, 0) != S
+            || !PyArray_ISCARRAY((PyArrayObject *)ctrl_obj)) {
+            PyErr_Format(PyExc_ValueError, "ctrl: expected a writeable C-contiguous int32 array of %zd entries",
+                         (Py_ssize_t)S);
+            goto fail;
+        }
+        ctrl = (int32_t *)PyArray_DATA((PyArrayObject *)ctrl_obj);
+    }
     bc_err err;
     bc_err_clear(&err);
     int st;
     Py_BEGIN_ALLOW_THREADS
     st = bc_sdp_improve(&pb, (const double *)PyArray_DATA(g), (const double *)PyArray_DATA(J),
-                        (double *)PyArray_DATA(Jnew), (int64_t *)PyArray_DATA(pos), nthreads, &err);
+                        (double *)PyArray_DATA(Jnew), (int64_t *)PyArray_DATA(pos), ctrl, nthreads, &err);
     Py_END_ALLOW_THREADS
     if (st != BC_OK) {
         bc_raise(module, &err, (PyObject *)J);
@@ -281,7 +294,7 @@ static PyObject *py_sdp_evaluate(PyObject *module, PyObject *args)
     sdp_arrays a;
     bc_sdp_problem pb;
     PyArrayObject *g = NULL, *pos = NULL, *J0 = NULL, *J = NULL, *fill = NULL;
-    if (sdp_problem_from(grids, na, indptr, controls, base, t, P, p_off, 0, &a, &pb) < 0) goto fail;
+    if (sdp_problem_from(grids, na, indptr, controls, base, t, P, p_off, BC_SDP_CHECK_CSR, &a, &pb) < 0) goto fail;
     pb.empty_cost = empty_cost;
     npy_intp S = (npy_intp)bc_sdp_nstates(&pb), nnz = (npy_intp)bc_sdp_nnz(&pb);
     if (fill_obj != Py_None) {
@@ -330,8 +343,8 @@ PyMethodDef bc_sdp_methods[] = {
     { "sdp_reachable", py_sdp_reachable, METH_VARARGS,
       "sdp_reachable(grids3, na, indptr, base, t, P, p_off) -> uint8 (S,): 1 where vehicle-off is reachable." },
     { "sdp_improve", py_sdp_improve, METH_VARARGS,
-      "sdp_improve(grids3, na, indptr, controls, base, t, P, p_off, empty_cost, fill_src, g, J, nthreads)"
-      " -> (T J, argmin pairs)." },
+      "sdp_improve(grids3, na, indptr, controls, base, t, P, p_off, empty_cost, fill_src, g, J, nthreads[, ctrl])"
+      " -> (T J, argmin pairs); ctrl (int32 (S,)) receives the control ids of the pairs." },
     { "sdp_evaluate", py_sdp_evaluate, METH_VARARGS,
       "sdp_evaluate(grids3, na, indptr, controls, base, t, P, p_off, empty_cost, fill_src, g, pos, J, max_iter, tol,"
       " nthreads)"

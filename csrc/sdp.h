@@ -63,10 +63,13 @@ int bc_sdp_locate(const bc_sdp_problem *pb, int64_t nnz, const double *next_stat
                   int64_t *nclamped, int nthreads, bc_err *err);
 
 /*
- * Check indptr (starts at 0, non-decreasing, ends at nnz) and that every corner read of every cell
- * stays inside the grid; with `full`, also every weight t in [0, 1] (once, at set-up).
+ * Check indptr (starts at 0, non-decreasing, ends at nnz: BC_SDP_CHECK_CSR), also that every corner
+ * read of every cell stays inside the grid (BC_SDP_CHECK_CELLS), also every weight t in [0, 1]
+ * (BC_SDP_CHECK_FULL, once at set-up).  bc_sdp_improve and bc_sdp_evaluate check the cells they
+ * read themselves, so their callers need only BC_SDP_CHECK_CSR (O(states), not O(pairs) per call).
  */
-int bc_sdp_check(const bc_sdp_problem *pb, int64_t nnz, int full, bc_err *err);
+enum { BC_SDP_CHECK_CSR = 0, BC_SDP_CHECK_CELLS = 1, BC_SDP_CHECK_FULL = 2 };
+int bc_sdp_check(const bc_sdp_problem *pb, int64_t nnz, int level, bc_err *err);
 
 /*
  * reach[s] = 1 when vehicle-off can be reached from s with positive probability under some policy
@@ -78,11 +81,12 @@ int bc_sdp_reachable(const bc_sdp_problem *pb, uint8_t *reach, int64_t *nunreach
 
 /*
  * Policy improvement (eq. 3.21): Jnew = T J and pos[s] = the pair attaining the minimum (-1 and
- * empty_cost for a state without admissible controls).
+ * empty_cost for a state without admissible controls); ctrl (NULL or nstates) receives the control
+ * id of pos[s] (-1 without controls), which the kernel has at hand (the tie-breaking reads it).
  * J and Jnew have nstates entries; a NaN or inf Q is an error (BC_ESOLVER).
  */
 int bc_sdp_improve(const bc_sdp_problem *pb, const double *g, const double *J, double *Jnew, int64_t *pos,
-                   int nthreads, bc_err *err);
+                   int32_t *ctrl, int nthreads, bc_err *err);
 
 /*
  * Truncated policy evaluation (eq. 3.20): J <- T_mu J repeated until

@@ -422,9 +422,10 @@ class SDPSolver:
     def _penalty(self) -> float:
         return 0.0 if self.empty_cost is None else self.empty_cost
 
-    def _improve(self, g, J):
+    def _improve(self, g, J, ctrl=None):
+        """``(T J, argmin pairs)``; ``ctrl`` (int32 (S,)), if given, receives the pairs' control ids."""
         return _core.sdp_improve(self.axes[:3], self.shape[3], self.indptr, self.controls, self.base, self.t,
-                                 self.P, self.p_off, self._penalty, self._fill_src, g, J, get_num_threads())
+                                 self.P, self.p_off, self._penalty, self._fill_src, g, J, get_num_threads(), ctrl)
 
     def _evaluate(self, g, pair, J, max_iter, tol):
         return _core.sdp_evaluate(self.axes[:3], self.shape[3], self.indptr, self.controls, self.base, self.t,
@@ -491,7 +492,7 @@ class SDPSolver:
         hist = {k.name: [] for k in fields(SDPHistory)}
         t_imp = t_eval = 0.0
         t_start = time.perf_counter()
-        pair_old = None
+        pair_old = c_old = None
         converged = False
         backups = 0
         m = options.max_eval_iter if options.method == "mpi" else 0
@@ -502,7 +503,8 @@ class SDPSolver:
             for it in range(1, options.max_iter + 1):
                 t0 = time.perf_counter()
                 try:
-                    Jt, pair = self._improve(g, J)
+                    c_new = np.empty(self.n_states, dtype=np.int32)   # = self.control_ids(pair)
+                    Jt, pair = self._improve(g, J, c_new)
                 except SolverError as exc:
                     raise SolverError(str(exc), float("nan"),
                                       self._result(J, pair_old, False, it - 1, backups, hist, {})) from None
@@ -520,8 +522,8 @@ class SDPSolver:
                 t_eval += time.perf_counter() - t1
                 d, a = np.max(np.abs(Jt - J)), np.max(np.abs(Jt))
                 dJ = float(d / a) if d > 0 else 0.0
-                du = self._control_change(pair, pair_old, uval)
-                J, pair_old = Jt, pair
+                du = self._control_change(c_new, c_old, uval)
+                J, pair_old, c_old = Jt, pair, c_new
                 elapsed = time.perf_counter() - t_start
                 for k, val in zip(hist, (dJ, du, sweeps, resid, elapsed)):
                     hist[k].append(val)
@@ -544,12 +546,12 @@ class SDPSolver:
                               float("nan"), res)
         return res
 
-    def _control_change(self, pair, pair_old, uval) -> float:
-        if pair_old is None:
+    def _control_change(self, c_new, c_old, uval) -> float:
+        """Control change between the control ids ``c_old`` (None before the first) and ``c_new``."""
+        if c_old is None:
             return float("inf")
-        c_new, c_old = self.control_ids(pair), self.control_ids(pair_old)
         if uval is None:
-            return float(np.mean(c_new != c_old))
+            return float(np.count_nonzero(c_new != c_old) / c_new.size)
         live = c_new >= 0          # states without controls never change
         u_new, u_old = uval[c_new[live]], uval[c_old[live]]
         if u_new.size == 0:
