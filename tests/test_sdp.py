@@ -380,3 +380,21 @@ def test_fill_follows_the_twin_iteration_by_iteration():
     with pytest.raises(ValueError, match="empty_cost: give it exactly when empty='penalty'"):
         SDPSolver(*d["axes"], d["indptr"], d["controls"], d["next_state"], d["P"], d["p_off"], empty="fill",
                   empty_cost=1.0)
+
+
+@pytest.mark.parametrize("fill", [False, True])
+def test_deduplicated_numpy_evaluation_equals_the_plain_twin(fill):
+    # the benchmark's second NumPy reference: the same sweeps with each distinct contracted corner
+    # value computed once; same iterations, same policy, J to round-off
+    if fill:
+        d = _drop_rows(synthetic_problem((4, 5, 4, 3), (3, 3), density=0.4, seed=17), [0, 17, 33, 100, 101, 239])
+        solver = SDPSolver(*d["axes"], d["indptr"], d["controls"], d["next_state"], d["P"], d["p_off"], empty="fill")
+        prob = slow.SlowProblem(d["axes"], d["indptr"], d["controls"], d["next_state"], d["P"], d["p_off"],
+                                fill_src=solver._fill_src)
+    else:
+        d, solver, prob = make((4, 5, 4, 3), (3, 3), density=0.4, seed=1)
+    Jp, pp, itp = slow.solve_mpi(prob, d["stage_cost"])
+    Jd, pd, itd = slow.solve_mpi(prob, d["stage_cost"], dedup=True)
+    assert itp == itd
+    np.testing.assert_array_equal(pp, pd)
+    np.testing.assert_allclose(Jd, Jp, rtol=1e-12)

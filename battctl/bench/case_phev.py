@@ -6,8 +6,11 @@ needs) and 20 x 20 controls; states without controls are interpolation nodes (``
 cost is the blended energy cost (eq. 3.6-3.7, beta = 0.8).
 
 ``phev_solve`` times one modified-policy-iteration solve with the thesis's tolerances (1 %, at most 30
-evaluation sweeps per policy) in C and in the vectorised NumPy twin of the same algorithm
-(:func:`battctl.slow.sdp.solve_mpi`, what the thesis did in Matlab); ``phev_solve_tight`` times the
+evaluation sweeps per policy) in C and in three vectorised NumPy versions of the same iteration
+(:func:`battctl.slow.sdp.solve_mpi`; all give the same iterates and policy): thesis-style (J
+interpolated at every pair and a', as the thesis's Matlab would), the twin (the chain contracted
+first by BLAS, then eight gathers per pair), and the twin with the evaluation de-duplicated the way
+the C kernel does it (each distinct contracted corner value once per sweep); ``phev_solve_tight`` times the
 C solve with the PHEV defaults (:data:`battctl.control.phev.PHEV_OPTIONS`, about 27x more backups),
 whose NumPy counterpart would take hours.
 """
@@ -58,6 +61,20 @@ def _twin(inp):
     return slow.solve_mpi(inp["slow"], inp["g"], **opts)
 
 
+def _twin_dedup(inp):
+    from battctl.slow import sdp as slow
+
+    opts = {k: v for k, v in THESIS_TOL.items() if k != "progress"}
+    return slow.solve_mpi(inp["slow"], inp["g"], dedup=True, **opts)
+
+
+def _twin_thesis(inp):
+    from battctl.slow import sdp as slow
+
+    opts = {k: v for k, v in THESIS_TOL.items() if k != "progress"}
+    return slow.solve_mpi(inp["slow"], inp["g"], direct=True, **opts)
+
+
 def _check(res, refs) -> str:
     prob = _problem()[0]
     out = [f"{prob.n_states:,} states, {prob.nnz:,} pairs ({prob.nnz / prob.n_states:.1f} per state, "
@@ -83,7 +100,9 @@ def _check_tight(res, refs) -> str:
 
 CASES = [
     Case("phev_solve", "full MPI solve of the real PHEV SDP, 20^3 x 21 states x 400 controls, thesis tolerances",
-         _setup_twin, _ours, {"numpy twin (same algorithm)": _twin}, _check,
+         _setup_twin, _ours, {"numpy thesis-style (Matlab-like)": _twin_thesis,
+                              "numpy twin (contraction first)": _twin,
+                              "numpy twin, de-duplicated evaluation": _twin_dedup}, _check,
          target=">= 30x faster than the NumPy version; full solve < 60 s", repeats=3, ref_repeats=1,
          ref_warmup=False),
     Case("phev_solve_tight", "the same with the PHEV defaults (cost_tol 1e-4, eval_tol 1e-6, 1000 sweeps)",

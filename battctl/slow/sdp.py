@@ -133,9 +133,9 @@ def _fill(prob: SlowProblem, J: np.ndarray) -> np.ndarray:
     return J
 
 
-def bellman(prob: SlowProblem, g: np.ndarray, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """One Bellman backup (eq. 3.21): ``(T J, argmin pairs)``."""
-    TJ, pos = _argmin_rows(prob, q_values(prob, g, J))
+def bellman(prob: SlowProblem, g: np.ndarray, J: np.ndarray, direct: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """One Bellman backup (eq. 3.21): ``(T J, argmin pairs)``; ``direct``: Q by :func:`q_values_direct`."""
+    TJ, pos = _argmin_rows(prob, q_values_direct(prob, g, J) if direct else q_values(prob, g, J))
     return _fill(prob, TJ), pos
 
 
@@ -157,14 +157,49 @@ def _policy_backup(prob: SlowProblem, g: np.ndarray, pos: np.ndarray, J: np.ndar
     return _fill(prob, out)
 
 
+class _DedupBackup:
+    """The policy backup of one policy with its chain-contracted corner values de-duplicated.
+
+    A policy's states read E[r, q] = sum_a' P[r, a'] J[q, a'] at (chain row r, grid node q) for
+    their eight corners; many states share the same (r, q) (the next speed depends on (v, a) only),
+    so the distinct pairs are found once per policy (``np.unique``) and each sweep computes those dot
+    products once, then blends eight per state.  The same arithmetic as :func:`_policy_backup`, in a
+    different order (agreement to round-off); the C kernel's evaluation works this way.
+    """
+
+    def __init__(self, prob: SlowProblem, g: np.ndarray, pos: np.ndarray) -> None:
+        self.live = None if prob.nonempty.all() else pos >= 0
+        k = pos if self.live is None else pos[self.live]
+        rows = prob.row_of_state if self.live is None else prob.row_of_state[self.live]
+        keys = rows[:, None] * prob.G + (prob.base[k][:, None] + prob.corner_offsets[None, :])
+        uniq, inv = np.unique(keys, return_inverse=True)
+        self.inv = inv.reshape(keys.shape)
+        self.Pu = prob.P.reshape(-1, prob.na)[uniq // prob.G]
+        self.qu = uniq % prob.G
+        self.w, self.g0 = prob.weights[k], g[k]
+
+    def __call__(self, prob: SlowProblem, J: np.ndarray) -> np.ndarray:
+        E = np.einsum("ij,ij->i", self.Pu, J.reshape(prob.G, prob.na)[self.qu])
+        acc = self.g0 + np.einsum("ij,ij->i", self.w, E[self.inv])
+        if self.live is None:
+            return acc
+        out = np.full(prob.S, float(prob.empty_cost))
+        out[self.live] = acc
+        return _fill(prob, out)
+
+
 def evaluate(prob: SlowProblem, g: np.ndarray, pos: np.ndarray, J: np.ndarray, max_iter: int,
-             tol: float) -> tuple[np.ndarray, int, float]:
-    """Truncated policy evaluation (eq. 3.20), the same stopping rule as the C kernel."""
+             tol: float, dedup: bool = False) -> tuple[np.ndarray, int, float]:
+    """Truncated policy evaluation (eq. 3.20), the same stopping rule as the C kernel.
+
+    ``dedup``: compute each distinct contracted corner value once per sweep (:class:`_DedupBackup`).
+    """
     J = np.array(J, dtype=float)
     resid = np.nan
     n = 0
+    backup = _DedupBackup(prob, g, pos) if dedup and max_iter > 0 else None
     for n in range(1, max_iter + 1):
-        Jn = _policy_backup(prob, g, pos, J)
+        Jn = backup(prob, J) if backup is not None else _policy_backup(prob, g, pos, J)
         d, a = np.max(np.abs(Jn - J)), np.max(np.abs(Jn))
         resid = d / a if d > 0 else 0.0
         J = Jn
@@ -175,18 +210,21 @@ def evaluate(prob: SlowProblem, g: np.ndarray, pos: np.ndarray, J: np.ndarray, m
 
 def solve_mpi(prob: SlowProblem, g: np.ndarray, *, max_eval_iter: int = 30, eval_tol: float = 1e-3,
               cost_tol: float = 0.01, control_tol: float = 0.01, max_iter: int = 1000,
-              method: str = "mpi") -> tuple[np.ndarray, np.ndarray, int]:
+              method: str = "mpi", dedup: bool = False, direct: bool = False) -> tuple[np.ndarray, np.ndarray, int]:
     """Modified policy iteration in NumPy; returns ``(J, pos, outer iterations)``.
 
     The control change is the fraction of states whose control changed (the solver's rule when no
-    control values are given).
+    control values are given).  ``dedup`` evaluates policies on de-duplicated contracted values
+    (:class:`_DedupBackup`, as the C kernel does); ``direct`` improves policies the way the thesis's
+    Matlab would vectorise it (:func:`q_values_direct`: J interpolated at every pair and a', no
+    contraction of the chain first).
     """
     J = np.zeros(prob.S)
     pos_old = None
     for it in range(1, max_iter + 1):
-        Jt, pos = bellman(prob, g, J)
+        Jt, pos = bellman(prob, g, J, direct=direct)
         if method == "mpi" and max_eval_iter > 0:
-            Jt, _, _ = evaluate(prob, g, pos, Jt, max_eval_iter, eval_tol)
+            Jt, _, _ = evaluate(prob, g, pos, Jt, max_eval_iter, eval_tol, dedup=dedup)
         d, a = np.max(np.abs(Jt - J)), np.max(np.abs(Jt))
         dJ = d / a if d > 0 else 0.0
         du = 1.0 if pos_old is None else float(np.mean(prob.controls[pos] != prob.controls[pos_old]))
