@@ -56,7 +56,8 @@ def _step_dfn() -> list[str]:
     from .params import SEI_BASHASH2011
 
     model = DFN()  # A123 LiFePO4 (Moura 2011 Table 2.1), SEI of Table D.1 col. 1, 10 cells per domain
-    lines = [f"DFN + SEI: {model.n_states} states ({model.mesh} mesh), {model.linear_solver} linear solver"]
+    lines = [f"DFN + SEI: {model.n_states} states ({model.mesh} mesh), {model.options.integrator} integrator, "
+             f"{model.linear_solver} linear solver"]
     for current in (0.23, 2.3, 11.5):
         t0 = time.perf_counter()
         r = simulate(model, CC(current), soc0=1.0)
