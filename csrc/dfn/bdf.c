@@ -42,55 +42,25 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <sunlinsol/sunlinsol_band.h>
-#include <sunmatrix/sunmatrix_band.h>
-#include <sunmatrix/sunmatrix_sparse.h>
-#ifdef BC_HAVE_KLU
-#include <sunlinsol/sunlinsol_klu.h>
-#endif
-
-#include "condense.h"
-#include "dfn_sim_impl.h"
+#include "bdf_linear.h"
 
 /* Tuning, measured on PETLION's case, the 1C discharge and the 1-Hz drive profile of the benchmarks
  * (benchmarks/README.md has the numbers). */
 #define BDF_KMAX 3        /* highest order: 5 took more steps than 3 on all three cases */
 #define BDF_NH (5 + 2)    /* history kept (room for orders up to 5) */
-#ifndef BDF_EPCON
 #define BDF_EPCON 0.33    /* Newton tolerance in error-test units (IDA's value; here in the max norm) */
-#endif
 #define BDF_DCJ 4.1       /* the matrix is refreshed when c0 moves by more than this factor */
 #define BDF_MSBJ 20       /* steps between matrix refreshes at most (CVODE's msbp) */
 #define BDF_GROW1 10.0    /* largest step growth at order 1 (no step-ratio limit; 2.4 at order 2, 2 above) */
 #define BDF_ESAFE 1.5     /* safety factor on the error estimate: 1.0 gave 2-4x IDA's voltage error at
                            * equal rtol on PETLION's case, 1.5 is within 2x for 6 % more time */
 #define BDF_HIC 1e-7      /* consistent-initialisation step [s]: the differential components move by
-                           * h_ic y' (below any tolerance); see bdf_lin.dscale for its conditioning */
-#ifndef BDF_H0FAC
+                           * h_ic y' (below any tolerance); bdf_linear.h on its conditioning */
 #define BDF_H0FAC 2.0     /* first step after a reset: BDF_H0FAC / ||y'|| (0.5: 12 % slower, 8: error-test
                            * failures) */
-#endif
 #define BDF_MAXSTEPS 500000
 
 static const double bdf_C[6] = { 0.0, 0.5, 2.0 / 9.0, 3.0 / 22.0, 12.0 / 125.0, 10.0 / 137.0 };
-
-/* A factorised iteration matrix dF/dy + cjJ dF/dy' and its Newton rate memory. */
-typedef struct bdf_lin {
-    SUNMatrix A;           /* the full matrix, or the condensed R block (condense.h) */
-    SUNLinearSolver LS;
-    int own;               /* created here (else the simulator's) */
-    int cond;              /* A is the condensed block: num holds the particle factors */
-    bc_dfn_cnum num;
-    N_Vector vbR, vxR;     /* condensed right-hand side and solution */
-    double cjJ;            /* c0 of the factorised matrix (0: none) */
-    double ss;             /* Newton rate memory (IDA's ss) */
-    double *cs;            /* then column equilibration: the solve returns cs_j * correction_j */
-    double *rs;            /* row equilibration: row i of the system (matrix and residual) is
-                            * multiplied by 1 / max_j |M_ij|.  The residual's rows span ~1e-12
-                            * (potentials, in volts) to ~1e8 (kinetics, A/m^3); with c0 = 1/h_ic
-                            * added on the differential rows KLU's condition estimate then asked
-                            * for a full refactorisation at every initialisation */
-} bdf_lin;
 
 struct bc_dfn_bdf {
     bc_dfn_cplan plan;     /* static condensation of the shells (KLU path; npart 0: none) */
@@ -100,20 +70,13 @@ struct bc_dfn_bdf {
     int nh;                /* valid history points */
     int k;                 /* order of the next step */
     int klast;             /* order of the last accepted step */
-    int kmax;              /* highest order used */
-    double h0fac;          /* first step after a reset: h0fac / ||y'|| */
-    double hic;            /* consistent-initialisation step [s] */
-    double grow1;          /* largest step growth at order 1 */
-    double epcon;          /* Newton tolerance in units of the error test */
-    double dcj;            /* the matrix is refreshed when c0 moves by more than this factor */
     int nsame;             /* accepted steps since the order last changed */
     double h;              /* next step size [s] */
-    N_Vector vdel, vres;   /* Newton correction and right-hand side (their data are del, res) */
-    double *del, *res;
+    double *del, *res;     /* Newton correction and right-hand side */
     double *yp0, *y, *yp, *ypred, *hsum, *ewt, *mask, *ones, *w1, *w2, *w3, *jval, *ytmp;
     int64_t ndiff;
-    bdf_lin lin[2];
-    int nsetup;            /* steps since the steps' matrix was last computed */        /* iteration matrices: [0] the steps', [1] the consistent initialisation's */
+    bdf_lin lin[2];        /* iteration matrices: [0] the steps', [1] the consistent initialisation's */
+    int nsetup;            /* steps since the steps' matrix was last computed */
     double g_prev[BC_DFN_NLIM];
 };
 
@@ -121,24 +84,10 @@ void bc_dfn_bdf_free(bc_dfn_bdf *b)
 {
     if (b == NULL) return;
     for (int j = 0; j < BDF_NH; ++j) free(b->hist[j]);
-    for (int j = 0; j < 2; ++j) {
-        free(b->lin[j].rs);
-        free(b->lin[j].cs);
-    }
-    for (int j = 0; j < 2; ++j) {
-        if (b->lin[j].own) {
-            if (b->lin[j].LS) SUNLinSolFree(b->lin[j].LS);
-            if (b->lin[j].A) SUNMatDestroy(b->lin[j].A);
-        }
-        if (b->lin[j].vbR) N_VDestroy(b->lin[j].vbR);
-        if (b->lin[j].vxR) N_VDestroy(b->lin[j].vxR);
-        bc_dfn_cnum_free(&b->lin[j].num);
-    }
+    for (int j = 0; j < 2; ++j) bdf_lin_free(&b->lin[j]);
     bc_dfn_cplan_free(&b->plan);
-    if (b->vdel) N_VDestroy(b->vdel);
-    if (b->vres) N_VDestroy(b->vres);
-    double *arr[] = { b->yp0, b->y, b->yp, b->ypred, b->hsum, b->ewt, b->mask, b->ones, b->w1, b->w2, b->w3, b->jval,
-                      b->ytmp };
+    double *arr[] = { b->del, b->res, b->yp0, b->y, b->yp, b->ypred, b->hsum, b->ewt, b->mask, b->ones, b->w1, b->w2,
+                      b->w3, b->jval, b->ytmp };
     for (size_t j = 0; j < sizeof arr / sizeof arr[0]; ++j) free(arr[j]);
     free(b);
 }
@@ -153,89 +102,22 @@ int bc_dfn_bdf_new(const bc_dfn_sim *s, bc_dfn_bdf **out, bc_err *err)
     b->n = n;
     int ok = 1;
     for (int j = 0; j < BDF_NH; ++j) ok &= (b->hist[j] = (double *)malloc(sz)) != NULL;
-    double **arr[] = { &b->yp0, &b->y, &b->yp, &b->ypred, &b->hsum, &b->ewt, &b->mask, &b->ones, &b->w1, &b->w2, &b->w3,
-                       &b->ytmp };
+    double **arr[] = { &b->del, &b->res, &b->yp0, &b->y, &b->yp, &b->ypred, &b->hsum, &b->ewt, &b->mask, &b->ones,
+                       &b->w1, &b->w2, &b->w3, &b->ytmp };
     for (size_t j = 0; j < sizeof arr / sizeof arr[0]; ++j) ok &= (*arr[j] = (double *)malloc(sz)) != NULL;
     b->jval = (double *)malloc((size_t)(s->csc.nnz > 0 ? s->csc.nnz : 1) * sizeof(double));
-    b->vdel = N_VNew_Serial((sunindextype)n, s->ctx);
-    b->vres = N_VNew_Serial((sunindextype)n, s->ctx);
-    if (!ok || b->jval == NULL || b->vdel == NULL || b->vres == NULL) {
+    if (!ok || b->jval == NULL) {
         bc_dfn_bdf_free(b);
         return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF work space");
     }
-    for (int j = 0; j < 2; ++j) {
-        ok &= (b->lin[j].rs = (double *)malloc(sz)) != NULL;
-        ok &= (b->lin[j].cs = (double *)malloc(sz)) != NULL;
-    }
-    if (!ok) {
+    /* the shells are condensed out on the KLU path (the plan is empty where the pattern is not
+     * the expected one); the band path keeps the full matrix */
+    if ((s->linsol == BC_DFN_LS_KLU && bc_dfn_cplan_build(&s->m, &s->csc, &b->plan, err) != BC_OK) ||
+        bdf_lin_init(&b->lin[0], s, &b->plan, err) != BC_OK || bdf_lin_init(&b->lin[1], s, &b->plan, err) != BC_OK) {
         bc_dfn_bdf_free(b);
-        return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF work space");
+        return err->status;
     }
-#ifdef BC_HAVE_KLU
-#ifndef BDF_NOCOND
-    if (s->linsol == BC_DFN_LS_KLU) {
-        if (bc_dfn_cplan_build(&s->m, &s->csc, &b->plan, err) != BC_OK) {
-            bc_dfn_bdf_free(b);
-            return err->status;
-        }
-    }
-#endif
-    if (b->plan.npart > 0) {
-        const bc_dfn_cplan *P = &b->plan;
-        for (int j = 0; j < 2; ++j) {
-            bdf_lin *L = &b->lin[j];
-            L->own = 1;
-            L->cond = 1;
-            L->vbR = N_VNew_Serial((sunindextype)P->nr, s->ctx);
-            L->vxR = N_VNew_Serial((sunindextype)P->nr, s->ctx);
-            L->A = SUNSparseMatrix((sunindextype)P->nr, (sunindextype)P->nr, (sunindextype)P->nnz, CSC_MAT, s->ctx);
-            if (L->A) {
-                memcpy(SUNSparseMatrix_IndexPointers(L->A), P->colptr, ((size_t)P->nr + 1) * sizeof(sunindextype));
-                memcpy(SUNSparseMatrix_IndexValues(L->A), P->rowval, (size_t)P->nnz * sizeof(sunindextype));
-            }
-            L->LS = (L->A && L->vbR) ? SUNLinSol_KLU(L->vbR, L->A, s->ctx) : NULL;
-            if (!L->vbR || !L->vxR || !L->A || !L->LS || SUNLinSolInitialize(L->LS) != 0 ||
-                bc_dfn_cnum_alloc(P, &L->num) != 0) {
-                bc_dfn_bdf_free(b);
-                return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF linear solver");
-            }
-        }
-    }
-#endif
-    bdf_lin *ic = &b->lin[1];
-    if (b->plan.npart > 0) goto linear_done;
-    b->lin[0].A = s->A;
-    b->lin[0].LS = s->LS;
-    ic->own = 1;
-    if (s->linsol == BC_DFN_LS_BAND) {
-        int64_t mu, ml;
-        bc_dfn_bandwidths(&s->m, &mu, &ml);
-        ic->A = SUNBandMatrix((sunindextype)n, (sunindextype)mu, (sunindextype)ml, s->ctx);
-        ic->LS = ic->A ? SUNLinSol_Band(b->vdel, ic->A, s->ctx) : NULL;
-    } else {
-#ifdef BC_HAVE_KLU
-        ic->A = SUNSparseMatrix((sunindextype)n, (sunindextype)n, (sunindextype)s->csc.nnz, CSC_MAT, s->ctx);
-        if (ic->A) {
-            memcpy(SUNSparseMatrix_IndexPointers(ic->A), s->csc.colptr, ((size_t)n + 1) * sizeof(sunindextype));
-            memcpy(SUNSparseMatrix_IndexValues(ic->A), s->csc.rowval, (size_t)s->csc.nnz * sizeof(sunindextype));
-        }
-        ic->LS = ic->A ? SUNLinSol_KLU(b->vdel, ic->A, s->ctx) : NULL;
-#endif
-    }
-    if (ic->A == NULL || ic->LS == NULL || SUNLinSolInitialize(ic->LS) != 0) {
-        bc_dfn_bdf_free(b);
-        return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF linear solver");
-    }
-linear_done:
-    b->del = N_VGetArrayPointer(b->vdel);
-    b->res = N_VGetArrayPointer(b->vres);
     bc_dfn_diff_id(&s->m, b->mask);
-    b->kmax = BDF_KMAX;
-    b->dcj = BDF_DCJ;
-    b->epcon = BDF_EPCON;
-    b->grow1 = BDF_GROW1;
-    b->hic = BDF_HIC;
-    b->h0fac = BDF_H0FAC;
     for (int64_t i = 0; i < n; ++i) {
         b->ndiff += b->mask[i] != 0.0;
         b->ones[i] = 1.0;
@@ -246,19 +128,13 @@ linear_done:
 
 /* ---------------------------------------------------------------- small helpers */
 
+/* Weighted RMS norm of v over the components where mask is 1 (count of them). */
 static double wrms(const double *v, const double *w, const double *mask, int64_t n, int64_t count)
 {
     double s = 0.0;
-    if (mask == NULL) {
-        for (int64_t i = 0; i < n; ++i) {
-            double q = v[i] * w[i];
-            s += q * q;
-        }
-    } else {
-        for (int64_t i = 0; i < n; ++i) {
-            double q = v[i] * w[i] * mask[i];
-            s += q * q;
-        }
+    for (int64_t i = 0; i < n; ++i) {
+        double q = v[i] * w[i] * mask[i];
+        s += q * q;
     }
     return sqrt(s / (double)(count > 0 ? count : 1));
 }
@@ -321,35 +197,13 @@ static void interp(const bc_dfn_bdf *b, int m, double t, double *out)
 
 /* ---------------------------------------------------------------- Newton */
 
-/* Row, then column equilibration of a CSC matrix in place (rs, cs: the factors applied). */
-static void equilibrate(const sunindextype *colptr, const sunindextype *rowval, int64_t ncol, double *val,
-                        double *rs, double *cs)
-{
-    for (int64_t i = 0; i < ncol; ++i) rs[i] = 0.0;
-    for (int64_t j = 0; j < ncol; ++j)
-        for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) {
-            double a = fabs(val[q]);
-            if (a > rs[rowval[q]]) rs[rowval[q]] = a;
-        }
-    for (int64_t i = 0; i < ncol; ++i) rs[i] = rs[i] > 0.0 ? 1.0 / rs[i] : 1.0;
-    for (int64_t j = 0; j < ncol; ++j) {
-        double cm = 0.0;
-        for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) {
-            val[q] *= rs[rowval[q]];
-            if (fabs(val[q]) > cm) cm = fabs(val[q]);
-        }
-        cs[j] = cm > 0.0 ? 1.0 / cm : 1.0;
-        for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) val[q] *= cs[j];
-    }
-}
-
 /* Iteration matrix dF/dy + c0 dF/dy' at (y, yp), factorised.  0 ok, 1 residual failure, -1 solver error. */
 static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const double *y, const double *yp)
 {
     const bc_dfn_model *m = &s->m;
     s->stats[2] += 1;
     int rc;
-    double *val = (s->linsol == BC_DFN_LS_KLU && !L->cond) ? SUNSparseMatrix_Data(L->A) : b->jval;
+    double *val = b->jval;
     if (s->analytic) {
         rc = bc_dfn_jac_analytic(m, &s->csc, s->mode, s->value, c0, y, val) == 0 ? 0 : -1;
     } else {
@@ -366,52 +220,8 @@ static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, con
         if (rc != 0) return 1;
     }
     if (rc != 0) return -1;
-    if (L->cond) {
-        if (bc_dfn_condense(&b->plan, val, &L->num) != 0) {
-            L->cjJ = 0.0;
-            return 1;
-        }
-        double *rv = SUNSparseMatrix_Data(L->A);
-        memcpy(rv, L->num.val, (size_t)b->plan.nnz * sizeof(double));
-        equilibrate(b->plan.colptr, b->plan.rowval, b->plan.nr, rv, L->rs, L->cs);
-    } else {
-        equilibrate(s->csc.colptr, s->csc.rowval, s->csc.n, val, L->rs, L->cs);
-    }
-    if (s->linsol == BC_DFN_LS_BAND) {
-        SUNMatZero(L->A);
-        for (int64_t j = 0; j < s->csc.n; ++j) {
-            double *col = SUNBandMatrix_Column(L->A, (sunindextype)j);
-            for (sunindextype q = s->csc.colptr[j]; q < s->csc.colptr[j + 1]; ++q)
-                SM_COLUMN_ELEMENT_B(col, s->csc.rowval[q], (sunindextype)j) += val[q];
-        }
-    }
-    if (SUNLinSolSetup(L->LS, L->A) != 0) {
-        L->cjJ = 0.0;
-        return 1;  /* singular: the caller cuts the step */
-    }
-    L->cjJ = c0;
-    L->ss = 20.0;
+    if (bdf_lin_factor(L, s, &b->plan, val, c0) != 0) return 1;
     if (L == &b->lin[0]) b->nsetup = 0;
-    return 0;
-}
-
-/* del = M^-1 res with the factorised (equilibrated, possibly condensed) matrix of L. */
-static int lin_solve(bc_dfn_bdf *b, bdf_lin *L)
-{
-    const int64_t n = b->n;
-    if (L->cond) {
-        const int64_t nr = b->plan.nr;
-        double *bR = N_VGetArrayPointer(L->vbR), *xR = N_VGetArrayPointer(L->vxR);
-        bc_dfn_condense_rhs(&b->plan, &L->num, b->res, bR);
-        for (int64_t i = 0; i < nr; ++i) bR[i] *= L->rs[i];
-        if (SUNLinSolSolve(L->LS, L->A, L->vxR, L->vbR, 0.0) != 0) return 1;
-        for (int64_t i = 0; i < nr; ++i) xR[i] *= L->cs[i];
-        bc_dfn_expand(&b->plan, &L->num, xR, b->del);
-        return 0;
-    }
-    for (int64_t i = 0; i < n; ++i) b->res[i] *= L->rs[i];
-    if (SUNLinSolSolve(L->LS, L->A, b->vdel, b->vres, 0.0) != 0) return 1;
-    for (int64_t i = 0; i < n; ++i) b->del[i] *= L->cs[i];
     return 0;
 }
 
@@ -435,7 +245,7 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
             if (!isfinite(b->res[i])) return 1;
             b->res[i] = -b->res[i];
         }
-        if (lin_solve(b, L) != 0) return 1;
+        if (bdf_lin_solve(L, &b->plan, b->res, b->del) != 0) return 1;
         if (scale != 1.0)
             for (int64_t i = 0; i < n; ++i) b->del[i] *= scale;
         for (int64_t i = 0; i < n; ++i) y[i] += b->del[i];
@@ -450,7 +260,7 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
         if (!isfinite(dn)) return 1;
         if (it == 0) {
             oldnrm = dn;
-            if (dn <= 1e-4 * b->epcon) goto converged;
+            if (dn <= 1e-4 * BDF_EPCON) goto converged;
         } else {
             double rate = pow(dn / oldnrm, 1.0 / it);
             if (rate > 0.9) return 1;
@@ -458,7 +268,7 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
         }
         /* strict (initialisation): the last correction itself must be small too; a rate measured
          * on the first two corrections of a far start says little */
-        if (L->ss * dn <= b->epcon && (!strict || dn <= b->epcon)) goto converged;
+        if (L->ss * dn <= BDF_EPCON && (!strict || dn <= BDF_EPCON)) goto converged;
     }
     return 1;
 converged:
@@ -474,7 +284,7 @@ static int ic_solve(bc_dfn_sim *s, bc_dfn_bdf *b)
 {
     const int64_t n = b->n;
     double *y0 = N_VGetArrayPointer(s->yy);
-    const double c0 = 1.0 / b->hic;
+    const double c0 = 1.0 / BDF_HIC;
     set_ewt(s, b, y0);
     for (int64_t i = 0; i < n; ++i) b->hsum[i] = -c0 * y0[i] * b->mask[i];
     memcpy(b->y, y0, (size_t)n * sizeof(double));
@@ -519,6 +329,16 @@ static double input_value(const bc_dfn_sim *s, const double *y, int mode)
     return mode == BC_DFN_VOLTAGE ? V : (mode == BC_DFN_POWER ? V * I : I);
 }
 
+/* The history is the single (consistent) state y at time t; the next step is of order 1. */
+static void restart_history(bc_dfn_bdf *b, double t, const double *y)
+{
+    memcpy(b->hist[0], y, (size_t)b->n * sizeof(double));
+    b->th[0] = t;
+    b->nh = 1;
+    b->k = b->klast = 1;
+    b->nsame = 0;
+}
+
 /* Restart the history at s->t under (s->mode, s->value). */
 static int reset(bc_dfn_sim *s, bc_dfn_bdf *b, double tnext, bc_err *err)
 {
@@ -547,12 +367,7 @@ static int reset(bc_dfn_sim *s, bc_dfn_bdf *b, double tnext, bc_err *err)
         err->t_reached = s->t;
         return err->status;
     }
-    memcpy(b->hist[0], y, (size_t)b->n * sizeof(double));
-    b->th[0] = s->t;
-    b->nh = 1;
-    b->k = 1;
-    b->klast = 1;
-    b->nsame = 0;
+    restart_history(b, s->t, y);
     set_ewt(s, b, y);
     /* forget the steps' matrix: a run from a given state and input then does not depend on what
      * ran before (snapshot/restore replays exactly); after a jump the first step's c0 is far from
@@ -561,7 +376,7 @@ static int reset(bc_dfn_sim *s, bc_dfn_bdf *b, double tnext, bc_err *err)
     b->nsetup = 0;
     double ypn = wrms(b->yp0, b->ewt, b->mask, b->n, b->ndiff);
     double span = tnext - s->t;
-    double h0 = ypn > 0.0 ? b->h0fac / ypn : span;
+    double h0 = ypn > 0.0 ? BDF_H0FAC / ypn : span;
     b->h = fmax(fmin(h0, span), 1e-9 * fmax(1.0, span));
     bc_dfn_limit_values(s, y, b->g_prev);
     s->need_ic = 0;
@@ -581,10 +396,7 @@ static void reconsist(bc_dfn_sim *s, bc_dfn_bdf *b)
     double *y = N_VGetArrayPointer(s->yy);
     memcpy(y, b->hist[0], (size_t)b->n * sizeof(double));
     if (ic_solve(s, b) == 0) {
-        memcpy(b->hist[0], y, (size_t)b->n * sizeof(double));
-        b->nh = 1;
-        b->k = b->klast = 1;
-        b->nsame = 0;
+        restart_history(b, b->th[0], y);
         b->h = hkeep;
         s->stats[5] += 1;
     }
@@ -592,7 +404,7 @@ static void reconsist(bc_dfn_sim *s, bc_dfn_bdf *b)
 
 /*
  * Advance from th[0] by at most b->h, not beyond tend.  On success the new state is hist[0] (the
- * history shifted) and *err_est its error estimate.  0 ok, BC_ESOLVER (err set) on failure.
+ * history shifted).  0 ok, BC_ESOLVER (err set) on failure.
  */
 static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
 {
@@ -640,7 +452,7 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         memcpy(b->y, b->ypred, (size_t)n * sizeof(double));
         int fresh = 0;
         bdf_lin *L = &b->lin[0];
-        if (L->cjJ == 0.0 || c0 / L->cjJ > b->dcj || L->cjJ / c0 > b->dcj || b->nsetup >= BDF_MSBJ) {
+        if (L->cjJ == 0.0 || c0 / L->cjJ > BDF_DCJ || L->cjJ / c0 > BDF_DCJ || b->nsetup >= BDF_MSBJ) {
             for (int64_t i = 0; i < n; ++i) b->yp[i] = c0 * b->y[i] + b->hsum[i];
             int st = setup_matrix(s, b, L, c0, b->y, b->yp);
             if (st < 0) goto linfail;
@@ -699,7 +511,7 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
             if (k >= 2 && Ekm1 <= Ek) {
                 knew = k - 1;
                 Ek = Ekm1;
-            } else if (k < b->kmax && b->nh >= k + 2 && (k == 1 || Ekm1 >= 2.0 * Ek)) {
+            } else if (k < BDF_KMAX && b->nh >= k + 2 && (k == 1 || Ekm1 >= 2.0 * Ek)) {
                 knew = k + 1;
             }
         }
@@ -709,7 +521,7 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         double hnew = h;
         const int kr = knew < k ? knew : k;
         double r = pow(2.0 * Ek + 1e-4, -1.0 / (kr + 1));
-        const double grow = knew == 1 ? b->grow1 : (knew == 2 ? 2.4 : 2.0);
+        const double grow = knew == 1 ? BDF_GROW1 : (knew == 2 ? 2.4 : 2.0);
         if (r >= 2.0) hnew = fmin(r, grow) * h;
         else if (r <= 1.0) hnew = h * fmax(0.5, fmin(0.9, r));
         b->nsame = knew == k ? b->nsame + 1 : 0;

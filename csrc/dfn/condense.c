@@ -233,7 +233,7 @@ nomem:
 }
 
 /* Thomas solve in place on the shells of particle k (factors in num). */
-static void thomas(const bc_dfn_cplan *p, const bc_dfn_cnum *num, int k, double *x, int64_t stride)
+static inline void thomas(const bc_dfn_cplan *p, const bc_dfn_cnum *num, int k, double *x, int64_t stride)
 {
     const int64_t a = p->p0[k];
     const int nk = p->pn[k];
@@ -294,7 +294,8 @@ void bc_dfn_condense_rhs(const bc_dfn_cplan *p, bc_dfn_cnum *num, const double *
         const int nk = p->pn[k];
         double *w = num->w + a;
         const double *tl = num->tl + a, *td = num->td + a, *tu = num->tu + a, *bb = b + a;
-        /* Thomas, forward and back, on b's shells of this particle */
+        /* thomas() with the copy fused in and unit stride (the per-Newton-iteration path; the
+         * strided call with a separate copy measured 5-10 % slower on whole runs) */
         w[0] = bb[0] * td[0];
         for (int i = 1; i < nk; ++i) w[i] = (bb[i] - tl[i] * w[i - 1]) * td[i];
         for (int i = nk - 2; i >= 0; --i) w[i] -= tu[i] * w[i + 1];

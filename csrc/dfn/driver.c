@@ -140,30 +140,8 @@ int bc_dfn_sim_new(const bc_dfn_params *p, int nn, int ns, int np, int nr_n, int
     s->integrator = integrator;
     s->linsol = linsol;
     s->analytic = analytic;
-    if (integrator == BC_DFN_INT_BDF) {
+    if (integrator == BC_DFN_INT_BDF) {  /* bdf.c owns its matrices and solvers */
         if (bc_dfn_csc_build(&s->m, &s->csc, err) != BC_OK) goto fail;
-        if (linsol == BC_DFN_LS_BAND) {
-            int64_t mu, ml;
-            bc_dfn_bandwidths(&s->m, &mu, &ml);
-            s->A = SUNBandMatrix(n, (sunindextype)mu, (sunindextype)ml, s->ctx);
-            s->LS = s->A ? SUNLinSol_Band(s->yy, s->A, s->ctx) : NULL;
-        } else {
-#ifdef BC_HAVE_KLU
-            s->A = SUNSparseMatrix(n, n, (sunindextype)s->csc.nnz, CSC_MAT, s->ctx);
-            if (s->A) {  /* the pattern is fixed: set it once */
-                memcpy(SUNSparseMatrix_IndexPointers(s->A), s->csc.colptr, ((size_t)n + 1) * sizeof(sunindextype));
-                memcpy(SUNSparseMatrix_IndexValues(s->A), s->csc.rowval, (size_t)s->csc.nnz * sizeof(sunindextype));
-            }
-            s->LS = s->A ? SUNLinSol_KLU(s->yy, s->A, s->ctx) : NULL;
-#else
-            bc_fail(err, BC_EVALUE, "this build of battctl has no KLU solver");
-            goto fail;
-#endif
-        }
-        if (s->A == NULL || s->LS == NULL || SUNLinSolInitialize(s->LS) != 0) {
-            bc_fail(err, BC_ENOMEM, "cannot allocate the linear solver");
-            goto fail;
-        }
         if (bc_dfn_bdf_new(s, &s->bdf, err) != BC_OK) goto fail;
         *out = s;
         return BC_OK;

@@ -1,0 +1,127 @@
+/*
+ * bdf_linear.c -- the iteration matrices of the BDF integrator (see bdf_linear.h).
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <sunlinsol/sunlinsol_band.h>
+#include <sunmatrix/sunmatrix_band.h>
+#include <sunmatrix/sunmatrix_sparse.h>
+#ifdef BC_HAVE_KLU
+#include <sunlinsol/sunlinsol_klu.h>
+#endif
+
+#include "bdf_linear.h"
+
+void bdf_lin_free(bdf_lin *L)
+{
+    if (L->LS) SUNLinSolFree(L->LS);
+    if (L->A) SUNMatDestroy(L->A);
+    if (L->vb) N_VDestroy(L->vb);
+    if (L->vx) N_VDestroy(L->vx);
+    bc_dfn_cnum_free(&L->num);
+    free(L->rs);
+    free(L->cs);
+    memset(L, 0, sizeof *L);
+}
+
+int bdf_lin_init(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, bc_err *err)
+{
+    memset(L, 0, sizeof *L);
+    L->cond = plan != NULL && plan->npart > 0;
+    const int64_t n = L->cond ? plan->nr : s->m.n;
+    const sunindextype *colptr = L->cond ? plan->colptr : s->csc.colptr;
+    const sunindextype *rowval = L->cond ? plan->rowval : s->csc.rowval;
+    const int64_t nnz = L->cond ? plan->nnz : s->csc.nnz;
+    L->vb = N_VNew_Serial((sunindextype)n, s->ctx);
+    L->vx = N_VNew_Serial((sunindextype)n, s->ctx);
+    L->rs = (double *)malloc((size_t)n * sizeof(double));
+    L->cs = (double *)malloc((size_t)n * sizeof(double));
+    int ok = L->vb && L->vx && L->rs && L->cs && (!L->cond || bc_dfn_cnum_alloc(plan, &L->num) == 0);
+    if (ok && s->linsol == BC_DFN_LS_BAND) {
+        int64_t mu, ml;
+        bc_dfn_bandwidths(&s->m, &mu, &ml);
+        L->A = SUNBandMatrix((sunindextype)n, (sunindextype)mu, (sunindextype)ml, s->ctx);
+        L->LS = L->A ? SUNLinSol_Band(L->vb, L->A, s->ctx) : NULL;
+    } else if (ok) {
+#ifdef BC_HAVE_KLU
+        L->A = SUNSparseMatrix((sunindextype)n, (sunindextype)n, (sunindextype)nnz, CSC_MAT, s->ctx);
+        if (L->A) {  /* the pattern is fixed: set it once */
+            memcpy(SUNSparseMatrix_IndexPointers(L->A), colptr, ((size_t)n + 1) * sizeof(sunindextype));
+            memcpy(SUNSparseMatrix_IndexValues(L->A), rowval, (size_t)nnz * sizeof(sunindextype));
+        }
+        L->LS = L->A ? SUNLinSol_KLU(L->vb, L->A, s->ctx) : NULL;
+#else
+        (void)colptr; (void)rowval; (void)nnz;
+#endif
+    }
+    if (!ok || L->A == NULL || L->LS == NULL || SUNLinSolInitialize(L->LS) != 0) {
+        bdf_lin_free(L);
+        return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF linear solver");
+    }
+    return BC_OK;
+}
+
+/* Row, then column equilibration of a CSC matrix in place (rs, cs: the factors applied). */
+static void equilibrate(const sunindextype *colptr, const sunindextype *rowval, int64_t ncol, double *val,
+                        double *rs, double *cs)
+{
+    for (int64_t i = 0; i < ncol; ++i) rs[i] = 0.0;
+    for (int64_t j = 0; j < ncol; ++j)
+        for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) {
+            double a = fabs(val[q]);
+            if (a > rs[rowval[q]]) rs[rowval[q]] = a;
+        }
+    for (int64_t i = 0; i < ncol; ++i) rs[i] = rs[i] > 0.0 ? 1.0 / rs[i] : 1.0;
+    for (int64_t j = 0; j < ncol; ++j) {
+        double cm = 0.0;
+        for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) {
+            val[q] *= rs[rowval[q]];
+            if (fabs(val[q]) > cm) cm = fabs(val[q]);
+        }
+        cs[j] = cm > 0.0 ? 1.0 / cm : 1.0;
+        for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) val[q] *= cs[j];
+    }
+}
+
+int bdf_lin_factor(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, double *val, double c0)
+{
+    L->cjJ = 0.0;
+    if (L->cond) {
+        if (bc_dfn_condense(plan, val, &L->num) != 0) return 1;
+        double *rv = SUNSparseMatrix_Data(L->A);
+        memcpy(rv, L->num.val, (size_t)plan->nnz * sizeof(double));
+        equilibrate(plan->colptr, plan->rowval, plan->nr, rv, L->rs, L->cs);
+    } else {
+        equilibrate(s->csc.colptr, s->csc.rowval, s->csc.n, val, L->rs, L->cs);
+        if (s->linsol == BC_DFN_LS_BAND) {
+            SUNMatZero(L->A);
+            for (int64_t j = 0; j < s->csc.n; ++j) {
+                double *col = SUNBandMatrix_Column(L->A, (sunindextype)j);
+                for (sunindextype q = s->csc.colptr[j]; q < s->csc.colptr[j + 1]; ++q)
+                    SM_COLUMN_ELEMENT_B(col, s->csc.rowval[q], (sunindextype)j) += val[q];
+            }
+        } else {
+            memcpy(SUNSparseMatrix_Data(L->A), val, (size_t)s->csc.nnz * sizeof(double));
+        }
+    }
+    if (SUNLinSolSetup(L->LS, L->A) != 0) return 1;  /* singular: the caller cuts the step */
+    L->cjJ = c0;
+    L->ss = 20.0;
+    return 0;
+}
+
+int bdf_lin_solve(bdf_lin *L, const bc_dfn_cplan *plan, const double *res, double *del)
+{
+    double *bb = N_VGetArrayPointer(L->vb), *xx = N_VGetArrayPointer(L->vx);
+    const int64_t m = N_VGetLength(L->vb);
+    if (L->cond) bc_dfn_condense_rhs(plan, &L->num, res, bb);
+    else memcpy(bb, res, (size_t)m * sizeof(double));
+    for (int64_t i = 0; i < m; ++i) bb[i] *= L->rs[i];
+    if (SUNLinSolSolve(L->LS, L->A, L->vx, L->vb, 0.0) != 0) return 1;
+    for (int64_t i = 0; i < m; ++i) xx[i] *= L->cs[i];
+    if (L->cond) bc_dfn_expand(plan, &L->num, xx, del);
+    else memcpy(del, xx, (size_t)m * sizeof(double));
+    return 0;
+}
