@@ -8,22 +8,11 @@ import numpy as np
 import pytest
 
 from battctl import SolverError, _core
+from battctl.bench.case_dfn import drive_profile  # the benchmark's seeded 1-Hz profile
 from battctl.cell import CC, CV, DFN, Rest, simulate
 from battctl.params import NO_SEI, SEI_RAMADASS2004
 
 COARSE = dict(n_neg=6, n_sep=4, n_pos=6, n_r_neg=6, n_r_pos=5)
-
-
-def drive_profile(duration_s: int, seed: int = 2011) -> np.ndarray:
-    """A 1-Hz zero-order-hold current [A]: levels held 1-10 s between a 2C charge and a 3C discharge."""
-    rng = np.random.default_rng(seed)
-    out = np.empty(duration_s)
-    k = 0
-    while k < duration_s:
-        d = int(rng.integers(1, 11))
-        out[k:k + d] = rng.uniform(-2.0, 3.0) * 2.3
-        k += d
-    return out - out.mean() + 0.2 * 2.3
 
 
 def _discharge(integrator: str, rtol: float, sei=NO_SEI):
@@ -61,7 +50,7 @@ def test_bdf_error_falls_as_the_tolerance_tightens(reference):
 
 
 def test_bdf_matches_ida_on_a_stepped_drive_profile():
-    prof = drive_profile(400)
+    prof = drive_profile(duration_s=400)
     volts = {}
     for integrator, rtol in (("ida", 1e-8), ("bdf", 1e-4)):
         model = DFN(sei=SEI_RAMADASS2004, rtol=rtol, atol=1e-6, integrator=integrator, **COARSE)
