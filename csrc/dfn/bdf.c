@@ -47,7 +47,7 @@
 /* Tuning, measured on PETLION's case, the 1C discharge and the 1-Hz drive profile of the benchmarks
  * (benchmarks/README.md has the numbers). */
 #define BDF_KMAX 3        /* highest order: 5 took more steps than 3 on all three cases */
-#define BDF_NH (5 + 2)    /* history kept (room for orders up to 5) */
+#define BDF_NH (BDF_KMAX + 2)  /* history kept: order k uses k points, its predictor k + 1, raising it k + 2 */
 #define BDF_EPCON 0.33    /* Newton tolerance in error-test units (IDA's value; here in the max norm) */
 #define BDF_DCJ 4.1       /* the matrix is refreshed when c0 moves by more than this factor */
 #define BDF_MSBJ 20       /* steps between matrix refreshes at most (CVODE's msbp) */
