@@ -172,7 +172,12 @@ static PyObject *py_jacobian(PyObject *module, PyObject *args)
     bc_dfn_residual(&m, yv, ypv, mode, value, r0);
     (void)scale;
     if (analytic) {
-        if (bc_dfn_jac_analytic(&m, &csc, mode, value, cj, yv, val) != 0) {
+        int rc = bc_dfn_jac_analytic(&m, &csc, mode, value, cj, yv, val);
+        if (rc == 1) {
+            PyErr_SetString(PyExc_ValueError, "y: analytic Jacobian not finite (electrolyte concentration <= 0?)");
+            goto done;
+        }
+        if (rc != 0) {
             PyErr_SetString(PyExc_RuntimeError, "analytic Jacobian: an entry outside the pattern");
             goto done;
         }
@@ -308,7 +313,7 @@ static PyObject *stats_tuple(const bc_dfn_sim *s)
 {
     long st[BC_DFN_NSTAT];
     bc_dfn_sim_stats(s, st);
-    return Py_BuildValue("lllllll", st[0], st[1], st[2], st[3], st[4], st[5], st[6]);
+    return Py_BuildValue("llllllll", st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7]);
 }
 
 static PyObject *py_stats(PyObject *module, PyObject *args)

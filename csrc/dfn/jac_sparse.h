@@ -41,8 +41,9 @@ int bc_dfn_jac_fd(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, double
                   double *ypw, double *rw, double *val);
 
 /*
- * The same matrix from the analytic derivatives (jacobian.c).  Returns 1 if an entry fell outside
- * the pattern (a bug), else 0.
+ * The same matrix from the analytic derivatives (jacobian.c).  Returns 0 ok, 1 if a derivative is
+ * not finite (a state outside the model's domain, e.g. a Newton iterate with a negative
+ * concentration: recoverable, as a failed residual), 2 if an entry fell outside the pattern (a bug).
  */
 int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, double value, double cj,
                         const double *y, double *val);

@@ -42,8 +42,12 @@ static inline sunindextype at(const bc_dfn_csc *csc, int64_t row, int64_t col)
 static inline void add(const bc_dfn_csc *csc, double *val, int64_t row, int64_t col, double d, int *bad)
 {
     sunindextype k = at(csc, row, col);
+    if (!isfinite(d)) {  /* a state outside the model's domain (the caller cuts the step) */
+        *bad |= 1;
+        return;
+    }
     if (k < 0) {
-        if (d != 0.0) *bad = 1;
+        if (d != 0.0) *bad |= 2;
         return;
     }
     val[k] += d;
@@ -216,5 +220,5 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
         break;
     default: add(csc, val, iI, iI, 1.0, &bad); break;
     }
-    return bad;
+    return (bad & 2) ? 2 : bad;
 }
