@@ -49,19 +49,25 @@ class DFNOptions:
         "klu": SUNDIALS KLU with a coloured sparse difference-quotient Jacobian (pattern from the
         residual's dependency map); "band": band LU with IDA's difference quotients.  "auto" is
         "klu" where this build has KLU, else "band" (``DFN.linear_solver`` says which).
-    jacobian : {"fd", "analytic"}
-        KLU path only: coloured difference quotients of the residual with IDA-sized increments
-        (default), or the analytic iteration matrix (``csrc/dfn/jacobian.c``, tested against finite
-        differences of the C residual).  The default is "fd" because it was faster: on PETLION's
-        case the analytic matrix took 294 Newton iterations against 162 (IDA reuses the matrix
-        over several steps, and the increment-sized secant tolerates that better).
+    jacobian : {"auto", "fd", "analytic"}
+        KLU path only (the band path always uses IDA's difference quotients): coloured difference
+        quotients of the residual with IDA-sized increments, or the analytic iteration matrix
+        (``csrc/dfn/jacobian.c``, tested against finite differences of the C residual).  "auto"
+        (default) is "analytic" with the "bdf" integrator -- the same steps and Newton iterations
+        as "fd" for half the residual evaluations (1C discharge on the 20-cell mesh -20 %, the
+        1-Hz drive profile -11 %) -- and "fd" with "ida", where it was faster: on PETLION's case
+        the analytic matrix took 294 Newton iterations against 162 (IDA reuses the matrix over
+        several steps, and the increment-sized secant tolerates that better).
     integrator : {"bdf", "ida"}
         "bdf" (default): battctl's own variable-step, variable-order (1-3) BDF in C
         (``csrc/dfn/bdf.c``): an input change costs one consistent-initialisation Newton solve,
         and its matrix, step size and history survive steps whose input does not change -- what
-        the closed loop does every second.  "ida": SUNDIALS IDA, restarted (IDAReInit +
-        IDACalcIC) at every input change.  Same residual, Jacobian and tolerances; measured ~3x
-        faster with "bdf" at the same or smaller error against a tight solution.
+        the closed loop does every second.  A run the BDF fails (states at the model's edge, such
+        as an anode surface emptying under a constant-voltage hold of a near-empty cell) is
+        repeated by IDA from the run's start before any error is raised; ``Simulator.stats()``
+        counts these as ``ida_fallbacks``.  "ida": SUNDIALS IDA, restarted (IDAReInit +
+        IDACalcIC) at every input change.  Same residual and tolerances; measured ~3x faster
+        with "bdf" at the same or smaller error against a tight solution.
     """
 
     n_neg: int = 10
@@ -72,14 +78,14 @@ class DFNOptions:
     rtol: float = 1e-6
     atol: float = 1e-6
     linear_solver: str = "auto"
-    jacobian: str = "fd"
+    jacobian: str = "auto"
     integrator: str = "bdf"
 
     def __post_init__(self) -> None:
         if self.integrator not in ("ida", "bdf"):
             raise ValueError(f"integrator: expected 'ida' or 'bdf', got {self.integrator!r}")
-        if self.jacobian not in ("analytic", "fd"):
-            raise ValueError(f"jacobian: expected 'fd' or 'analytic', got {self.jacobian!r}")
+        if self.jacobian not in ("auto", "analytic", "fd"):
+            raise ValueError(f"jacobian: expected 'auto', 'fd' or 'analytic', got {self.jacobian!r}")
         if self.linear_solver not in ("auto", "klu", "band"):
             raise ValueError(f"linear_solver: expected 'auto', 'klu' or 'band', got {self.linear_solver!r}")
         if self.linear_solver == "klu" and not _core.have_klu():
@@ -90,6 +96,13 @@ class DFNOptions:
                 raise ValueError(f"{f}: at most 200 shells, got {v}")
         as_float(self.rtol, "rtol", lo=0.0, lo_open=True, hi=0.1)
         as_float(self.atol, "atol", lo=0.0, lo_open=True, hi=0.1)
+
+    @property
+    def jacobian_used(self) -> str:
+        """The iteration matrix "auto" resolves to: "analytic" with "bdf", "fd" with "ida"."""
+        if self.jacobian != "auto":
+            return self.jacobian
+        return "analytic" if self.integrator == "bdf" else "fd"
 
     @property
     def mesh(self) -> tuple[int, int, int, int, int]:
@@ -227,7 +240,7 @@ class Simulator:
             raise TypeError(f"model: expected DFN, got {type(model).__name__}")
         self.model = model
         o = model.options
-        code = 0 if model.linear_solver == "band" else (2 if o.jacobian == "analytic" else 1)
+        code = 0 if model.linear_solver == "band" else (2 if o.jacobian_used == "analytic" else 1)
         self._cap = _core.dfn_new(model._packed, model.mesh, o.rtol, o.atol, code, _INTEGRATORS[o.integrator])
 
     # ---- state --------------------------------------------------------------------------------
@@ -316,7 +329,7 @@ def _step_result(row, d0: float, limit) -> StepResult:
 
 def _stats_dict(st) -> dict:
     keys = ("steps", "residual_evals", "jacobian_evals", "newton_iters", "error_test_failures", "restarts",
-            "newton_failures")
+            "newton_failures", "ida_fallbacks")
     return dict(zip(keys, (int(v) for v in st)))
 
 
