@@ -22,10 +22,12 @@ struct bc_dfn_sim {
     N_Vector yy, yp, id, atolv, ysave, ypsave;
     double *scale;          /* bc_dfn_fd_scales: difference-quotient increment floor */
     double *incfloor;       /* work: increment floor of the current Jacobian */
+    double *yrun;           /* BDF path: the state the run started from (for the IDA fallback) */
     double rtol;
     bc_dfn_csc csc;         /* KLU path: pattern and colouring */
     int linsol;
     int analytic;           /* KLU path: analytic (1) or coloured difference-quotient (0) Jacobian */
+    int ida_analytic;       /* the same for IDA (0 when IDA is the BDF's fallback) */
     SUNMatrix A;
     SUNLinearSolver LS;
     double t;

@@ -1,6 +1,7 @@
 /*
  * driver.c -- the DFN simulator (see dfn_sim.h for the contract) and its SUNDIALS IDA driver.
- * A simulator created with BC_DFN_INT_BDF has no IDA memory: bc_dfn_sim_run hands it to bdf.c.
+ * A simulator created with BC_DFN_INT_BDF hands its runs to bdf.c; a run the BDF fails is repeated
+ * by IDA, created then (ida_fallback).
  *
  * Linear solver: SUNDIALS band LU with IDA's difference-quotient Jacobian; the half-bandwidths
  * come from the dependency pattern of residual.c (bc_dfn_bandwidths), computed at set-up.
@@ -33,7 +34,7 @@ static int dfn_res(double t, N_Vector yy, N_Vector yp, N_Vector rr, void *user)
 }
 
 #ifdef BC_HAVE_KLU
-/* Coloured difference-quotient Jacobian into the fixed CSC pattern (KLU path). */
+/* Coloured difference-quotient (or analytic) Jacobian into the fixed CSC pattern (KLU path). */
 static int dfn_jac(double t, double cj, N_Vector yy, N_Vector yp, N_Vector rr, SUNMatrix J, void *user,
                    N_Vector t1, N_Vector t2, N_Vector t3)
 {
@@ -43,9 +44,10 @@ static int dfn_jac(double t, double cj, N_Vector yy, N_Vector yp, N_Vector rr, S
     memcpy(colptr, s->csc.colptr, ((size_t)s->csc.n + 1) * sizeof *colptr);
     memcpy(rowval, s->csc.rowval, (size_t)s->csc.nnz * sizeof *rowval);
     const double *y = N_VGetArrayPointer(yy), *av = N_VGetArrayPointer(s->atolv);
-    if (s->analytic) {
+    if (s->ida_analytic) {
         (void)yp; (void)rr; (void)t1; (void)t2; (void)t3;
-        return bc_dfn_jac_analytic(&s->m, &s->csc, s->mode, s->value, cj, y, SUNSparseMatrix_Data(J)) == 0 ? 0 : -1;
+        int rc = bc_dfn_jac_analytic(&s->m, &s->csc, s->mode, s->value, cj, y, SUNSparseMatrix_Data(J));
+        return rc == 0 ? 0 : (rc == 1 ? 1 : -1);  /* IDA: > 0 recoverable (not finite), < 0 fatal */
     }
     const double sq = 1.4901161193847656e-08;
     for (int64_t k = 0; k < s->m.n; ++k) s->incfloor[k] = fmax(s->rtol * fabs(y[k]) + av[k], sq * s->scale[k]);
@@ -73,15 +75,27 @@ static int dfn_root(double t, N_Vector yy, N_Vector yp, double *g, void *user)
     return 0;
 }
 
+static int ida_create(bc_dfn_sim *s, bc_err *err);
+
+/* Frees IDA's memory and linear solver (a simulator may have none: the BDF path until a fallback). */
+static void ida_destroy(bc_dfn_sim *s)
+{
+    if (s->mem) IDAFree(&s->mem);
+    if (s->LS) SUNLinSolFree(s->LS);
+    if (s->A) SUNMatDestroy(s->A);
+    s->mem = NULL;
+    s->LS = NULL;
+    s->A = NULL;
+}
+
 void bc_dfn_sim_free(bc_dfn_sim *s)
 {
     if (s == NULL) return;
     bc_dfn_bdf_free(s->bdf);
-    if (s->mem) IDAFree(&s->mem);
-    if (s->LS) SUNLinSolFree(s->LS);
-    if (s->A) SUNMatDestroy(s->A);
+    ida_destroy(s);
     bc_dfn_csc_free(&s->csc);
     free(s->incfloor);
+    free(s->yrun);
     free(s->scale);
     if (s->ypsave) N_VDestroy(s->ypsave);
     if (s->ysave) N_VDestroy(s->ysave);
@@ -98,7 +112,6 @@ int bc_dfn_sim_new(const bc_dfn_params *p, int nn, int ns, int np, int nr_n, int
 {
     int analytic = linsol == BC_DFN_LS_KLU_ANALYTIC;
     if (analytic) linsol = BC_DFN_LS_KLU;
-    int flag;
     *out = NULL;
     if (!(rtol > 0.0) || !(atol > 0.0)) return bc_fail(err, BC_EVALUE, "rtol and atol must be positive");
     if (integrator != BC_DFN_INT_IDA && integrator != BC_DFN_INT_BDF)
@@ -126,7 +139,8 @@ int bc_dfn_sim_new(const bc_dfn_params *p, int nn, int ns, int np, int nr_n, int
     bc_dfn_diff_id(&s->m, N_VGetArrayPointer(s->id));
     s->scale = (double *)malloc((size_t)n * sizeof(double));
     s->incfloor = (double *)malloc((size_t)n * sizeof(double));
-    if (s->scale == NULL || s->incfloor == NULL) {
+    s->yrun = (double *)malloc((size_t)n * sizeof(double));
+    if (s->scale == NULL || s->incfloor == NULL || s->yrun == NULL) {
         bc_fail(err, BC_ENOMEM, "cannot allocate the DFN simulator");
         goto fail;
     }
@@ -143,71 +157,64 @@ int bc_dfn_sim_new(const bc_dfn_params *p, int nn, int ns, int np, int nr_n, int
     if (integrator == BC_DFN_INT_BDF) {  /* bdf.c owns its matrices and solvers */
         if (bc_dfn_csc_build(&s->m, &s->csc, err) != BC_OK) goto fail;
         if (bc_dfn_bdf_new(s, &s->bdf, err) != BC_OK) goto fail;
-        *out = s;
-        return BC_OK;
+    } else {
+        s->ida_analytic = analytic;
+        if (ida_create(s, err) != BC_OK) goto fail;
     }
+    *out = s;
+    return BC_OK;
+fail:
+    bc_dfn_sim_free(s);
+    return err->status;
+}
+
+/* IDA's memory, tolerances, roots and linear solver for s (its state in s->yy, s->yp). */
+static int ida_create(bc_dfn_sim *s, bc_err *err)
+{
+    int flag;
+    const int linsol = s->linsol;
+    const sunindextype n = (sunindextype)s->m.n;
     s->mem = IDACreate(s->ctx);
-    if (s->mem == NULL) {
-        bc_fail(err, BC_ENOMEM, "IDACreate failed");
-        goto fail;
-    }
-    if (bc_sun_capture_errors(s->ctx, s->mem, &s->sink) != 0) {
-        bc_fail(err, BC_EINTERNAL, "cannot install the SUNDIALS error handler");
-        goto fail;
-    }
+    if (s->mem == NULL) return bc_fail(err, BC_ENOMEM, "IDACreate failed");
+    if (bc_sun_capture_errors(s->ctx, s->mem, &s->sink) != 0)
+        return bc_fail(err, BC_EINTERNAL, "cannot install the SUNDIALS error handler");
     int64_t mu, ml;
     bc_dfn_bandwidths(&s->m, &mu, &ml);
     if ((flag = IDAInit(s->mem, dfn_res, 0.0, s->yy, s->yp)) != IDA_SUCCESS ||
-        (flag = IDASVtolerances(s->mem, rtol, s->atolv)) != IDA_SUCCESS ||
+        (flag = IDASVtolerances(s->mem, s->rtol, s->atolv)) != IDA_SUCCESS ||
         (flag = IDASetUserData(s->mem, s)) != IDA_SUCCESS ||
         (flag = IDASetId(s->mem, s->id)) != IDA_SUCCESS ||
         (flag = IDASetMaxNumSteps(s->mem, 200000)) != IDA_SUCCESS ||
-        (flag = IDARootInit(s->mem, BC_DFN_NLIM, dfn_root)) != IDA_SUCCESS) {
-        bc_ida_fail(err, BC_EVALUE, "IDA set-up", flag, &s->sink);
-        goto fail;
-    }
+        (flag = IDARootInit(s->mem, BC_DFN_NLIM, dfn_root)) != IDA_SUCCESS)
+        return bc_ida_fail(err, BC_EVALUE, "IDA set-up", flag, &s->sink);
     int dirs[BC_DFN_NLIM];
     for (int k = 0; k < BC_DFN_NLIM; ++k) dirs[k] = -1;
-    if ((flag = IDASetRootDirection(s->mem, dirs)) != IDA_SUCCESS) {
-        bc_ida_fail(err, BC_EINTERNAL, "IDASetRootDirection", flag, &s->sink);
-        goto fail;
-    }
+    if ((flag = IDASetRootDirection(s->mem, dirs)) != IDA_SUCCESS)
+        return bc_ida_fail(err, BC_EINTERNAL, "IDASetRootDirection", flag, &s->sink);
     IDASetNoInactiveRootWarn(s->mem);
     if (linsol == BC_DFN_LS_BAND) {
         s->A = SUNBandMatrix(n, (sunindextype)mu, (sunindextype)ml, s->ctx);
         s->LS = s->A ? SUNLinSol_Band(s->yy, s->A, s->ctx) : NULL;
     } else if (linsol == BC_DFN_LS_KLU) {
 #ifdef BC_HAVE_KLU
-        if (bc_dfn_csc_build(&s->m, &s->csc, err) != BC_OK) goto fail;
+        if (s->csc.colptr == NULL && bc_dfn_csc_build(&s->m, &s->csc, err) != BC_OK) return err->status;
         s->A = SUNSparseMatrix(n, n, (sunindextype)s->csc.nnz, CSC_MAT, s->ctx);
         s->LS = s->A ? SUNLinSol_KLU(s->yy, s->A, s->ctx) : NULL;
 #else
-        bc_fail(err, BC_EVALUE, "this build of battctl has no KLU solver");
-        goto fail;
+        return bc_fail(err, BC_EVALUE, "this build of battctl has no KLU solver");
 #endif
     } else {
-        bc_fail(err, BC_EVALUE, "unknown linear solver %d", linsol);
-        goto fail;
+        return bc_fail(err, BC_EVALUE, "unknown linear solver %d", linsol);
     }
-    if (s->A == NULL || s->LS == NULL) {
-        bc_fail(err, BC_ENOMEM, "cannot allocate the linear solver");
-        goto fail;
-    }
-    if ((flag = IDASetLinearSolver(s->mem, s->LS, s->A)) != IDA_SUCCESS) {
-        bc_ida_fail(err, BC_EINTERNAL, "IDASetLinearSolver", flag, &s->sink);
-        goto fail;
-    }
+    if (s->A == NULL || s->LS == NULL)
+        return bc_fail(err, BC_ENOMEM, "cannot allocate the linear solver");
+    if ((flag = IDASetLinearSolver(s->mem, s->LS, s->A)) != IDA_SUCCESS)
+        return bc_ida_fail(err, BC_EINTERNAL, "IDASetLinearSolver", flag, &s->sink);
 #ifdef BC_HAVE_KLU
-    if (linsol == BC_DFN_LS_KLU && (flag = IDASetJacFn(s->mem, dfn_jac)) != IDA_SUCCESS) {
-        bc_ida_fail(err, BC_EINTERNAL, "IDASetJacFn", flag, &s->sink);
-        goto fail;
-    }
+    if (linsol == BC_DFN_LS_KLU && (flag = IDASetJacFn(s->mem, dfn_jac)) != IDA_SUCCESS)
+        return bc_ida_fail(err, BC_EINTERNAL, "IDASetJacFn", flag, &s->sink);
 #endif
-    *out = s;
     return BC_OK;
-fail:
-    bc_dfn_sim_free(s);
-    return err->status;
 }
 
 const bc_dfn_model *bc_dfn_sim_model(const bc_dfn_sim *s) { return &s->m; }
@@ -245,7 +252,7 @@ static void ida_counters(const bc_dfn_sim *s, long *c)
     if (IDAGetNumLinResEvals(s->mem, &v) == IDA_SUCCESS) c[1] += v;
     if (IDAGetNumJacEvals(s->mem, &v) == IDA_SUCCESS) {
         c[2] += v;
-        if (s->linsol == BC_DFN_LS_KLU && !s->analytic) c[1] += v * s->csc.ncolor;  /* coloured DQ */
+        if (s->linsol == BC_DFN_LS_KLU && !s->ida_analytic) c[1] += v * s->csc.ncolor;  /* coloured DQ */
     }
     if (IDAGetNumNonlinSolvIters(s->mem, &v) == IDA_SUCCESS) c[3] += v;
     if (IDAGetNumErrTestFails(s->mem, &v) == IDA_SUCCESS) c[4] += v;
@@ -353,12 +360,10 @@ static int restart(bc_dfn_sim *s, double tnext, bc_err *err)
     return BC_OK;
 }
 
-int bc_dfn_sim_run(bc_dfn_sim *s, int64_t nseg, const double *seg_t, const int *seg_mode, const double *seg_val,
+static int ida_run(bc_dfn_sim *s, int64_t nseg, const double *seg_t, const int *seg_mode, const double *seg_val,
                    int64_t nout, const double *t_out, const double *limits, double *out, double *out_y,
                    int64_t *nrow, int *term, bc_err *err)
 {
-    if (s->integrator == BC_DFN_INT_BDF)
-        return bc_dfn_bdf_run(s, nseg, seg_t, seg_mode, seg_val, nout, t_out, limits, out, out_y, nrow, term, err);
     int64_t row = 0, k_out = 0;
     int flag;
     double tret = s->t;
@@ -422,4 +427,53 @@ done:
     if (row == 0 || out[(row - 1) * BC_DFN_NOUT + BC_DFN_OUT_T] != s->t) bc_dfn_write_row(s, s->t, N_VGetArrayPointer(s->yy), out, out_y, row++);
     *nrow = row;
     return err->status;
+}
+
+/*
+ * The BDF's safety net: after a BDF failure the whole run is repeated by IDA (created on first use,
+ * with difference quotients) from the state the run started from, with IDACalcIC.  Not from the
+ * BDF's last good state: where the BDF fails (an anode surface emptied under a constant-voltage
+ * hold at a near-empty cell) that state is already at the edge of the model and IDACalcIC fails
+ * there too, while IDA from the run's start stays away from it.  The next run is the BDF's again.
+ */
+static int ida_fallback(bc_dfn_sim *s, int64_t nseg, const double *seg_t, const int *seg_mode, const double *seg_val,
+                        int64_t nout, const double *t_out, const double *limits, double *out, double *out_y,
+                        int64_t *nrow, int *term, bc_err *err)
+{
+    bc_err first = *err;
+    bc_err_clear(err);
+    int st = BC_OK;
+    if (s->mem == NULL) {
+        s->ida_analytic = 0;  /* difference quotients: the more robust matrix at the model's edges */
+        st = ida_create(s, err);
+        if (st != BC_OK) ida_destroy(s);
+    }
+    if (st == BC_OK) {
+        s->stats[7] += 1;
+        memcpy(N_VGetArrayPointer(s->yy), s->yrun, (size_t)s->m.n * sizeof(double));
+        s->need_ic = 1;
+        *nrow = 0;
+        *term = BC_DFN_END;
+        st = ida_run(s, nseg, seg_t, seg_mode, seg_val, nout, t_out, limits, out, out_y, nrow, term, err);
+        s->need_ic = 1;  /* the BDF restarts from IDA's state */
+    }
+    if (st != BC_OK) {
+        bc_err second = *err;
+        bc_err_clear(err);
+        bc_fail(err, st, "%.250s (IDA, after the BDF failed: %.200s)", second.msg, first.msg);
+        err->t_reached = second.t_reached;
+    }
+    return err->status;
+}
+
+int bc_dfn_sim_run(bc_dfn_sim *s, int64_t nseg, const double *seg_t, const int *seg_mode, const double *seg_val,
+                   int64_t nout, const double *t_out, const double *limits, double *out, double *out_y,
+                   int64_t *nrow, int *term, bc_err *err)
+{
+    if (s->integrator != BC_DFN_INT_BDF)
+        return ida_run(s, nseg, seg_t, seg_mode, seg_val, nout, t_out, limits, out, out_y, nrow, term, err);
+    memcpy(s->yrun, N_VGetArrayPointer(s->yy), (size_t)s->m.n * sizeof(double));
+    int st = bc_dfn_bdf_run(s, nseg, seg_t, seg_mode, seg_val, nout, t_out, limits, out, out_y, nrow, term, err);
+    if (st != BC_ESOLVER) return st;
+    return ida_fallback(s, nseg, seg_t, seg_mode, seg_val, nout, t_out, limits, out, out_y, nrow, term, err);
 }
