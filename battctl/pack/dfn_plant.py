@@ -210,6 +210,12 @@ class DFNPackPlant:
             st = sim.step(dt, power_W=p)
             energy = p * (st.t_s - t0)
             limited = st.limit is not None
+            if limited and st.t_s <= t0:
+                # the limit holds from the start: the consistent state found at this power lies on the
+                # low-voltage branch of P = V I (beyond the cut-off), too far from the cut-off hold to
+                # start it from there (IDACalcIC fails from it): the hold starts from the step's start
+                sim.restore(snap)
+                st = None
         except SolverError:
             # no consistent state at this power (beyond the cell's maximum power): redo at the cut-off
             sim.restore(snap)
