@@ -82,7 +82,7 @@ def test_failure_mid_step_keeps_the_state_reached_and_recovers(integrator):
     sim = model.simulator(0.5)
     before = sim.snapshot()
     with pytest.raises(SolverError) as info:
-        sim.step(600.0, current_A=40.0, v_min_V=-1000.0)  # the electrolyte empties after ~94 s
+        sim.step(600.0, current_A=40.0, v_min_V=-1e12)  # no voltage limit: the electrolyte empties after ~94 s
     part = info.value.partial
     # the partial row is the state reached, at the time reached (both ~94 s, not the step start)
     assert 90.0 < info.value.t_reached < 100.0 and part.t_s == pytest.approx(info.value.t_reached)
@@ -90,6 +90,37 @@ def test_failure_mid_step_keeps_the_state_reached_and_recovers(integrator):
     sim.restore(before)
     st = sim.step(10.0, current_A=2.3)
     assert st.limit is None and 3.0 < st.voltage_V < 3.5
+    if integrator == "bdf":  # the BDF's failure went to IDA, which failed at the same place; both say so
+        assert "after the BDF failed" in str(info.value) and sim.stats()["ida_fallbacks"] == 1
+
+
+def test_jacobian_auto_is_analytic_on_the_bdf_and_fd_on_ida():
+    assert DFN().options.jacobian == "auto" and DFN().options.jacobian_used == "analytic"
+    assert DFN(integrator="ida").options.jacobian_used == "fd"
+    assert DFN(jacobian="fd").options.jacobian_used == "fd"
+    with pytest.raises(ValueError, match="jacobian"):
+        DFN(jacobian="exact")
+
+
+@pytest.mark.skipif(not _core.have_klu(), reason="this build has no KLU")
+def test_analytic_bdf_starts_a_1c_discharge_from_a_full_cell_and_matches_fd():
+    """The start that once failed: consistent initialisation at 1C from a full cell with SEI on the
+    20-cell mesh, where a Newton iterate leaves the domain and the analytic matrix is not finite."""
+    mesh = dict(n_neg=20, n_sep=20, n_pos=20, n_r_neg=20, n_r_pos=20)
+    runs = [simulate(DFN(sei=SEI_RAMADASS2004, rtol=1e-4, jacobian=j, **mesh), CC(2.3), soc0=1.0, n_out=40)
+            for j in ("analytic", "fd")]
+    assert runs[0].termination == runs[1].termination == ["voltage_min"]
+    assert runs[0].time_s[-1] == pytest.approx(runs[1].time_s[-1], abs=0.5)
+    assert _rms_mV(runs[0], runs[1]) < 0.5
+
+
+def test_analytic_jacobian_of_a_state_outside_the_domain_is_a_clear_error():
+    model = DFN(**COARSE)
+    y = model.rest_state(0.5, 0.0)
+    y[model.layout.ce] = -1.0  # no electrolyte: the conductivity's derivative is not finite
+    scales = _core.dfn_layout(model._packed, model.mesh)[4]
+    with pytest.raises(ValueError, match="not finite"):
+        _core.dfn_jacobian(model._packed, model.mesh, y, np.zeros_like(y), 1.0, 0, 2.3, 1e-8 * scales, True)
 
 
 def test_integrator_option_is_validated():

@@ -198,3 +198,21 @@ def test_blending_policy_with_the_dfn_plant_end_to_end():
     bound += plant.record.li_lost_mol[-1] * 96485.33212 / q
     assert abs(m.soc_final - me.soc_final) < bound
     assert m.fuel_g == pytest.approx(me.fuel_g, rel=0.05)
+
+
+def test_near_empty_cell_beyond_its_power_follows_ida(pt):
+    """A near-empty cell asked for more power than it has, 12 s in a row: the BDF's hard case (an anode
+    surface emptying under the 2.0 V hold; a BDF run that fails is repeated by IDA), and a power whose
+    consistent state lies below the cut-off from the step's start.  The default (BDF) plant must follow
+    the all-IDA plant."""
+    n = pt.pack.n_cells
+    plants = [DFNPackPlant(pt.pack, DFN(integrator=integ, **COARSE), 0.05) for integ in ("bdf", "ida")]
+    for plant in plants:
+        for _ in range(12):
+            plant(60.0 * n, 1.0)
+    a, b = (p.record for p in plants)
+    assert a.limited.sum() >= 6 and np.array_equal(a.limited, b.limited)
+    np.testing.assert_allclose(a.soc, b.soc, atol=2e-5)
+    np.testing.assert_allclose(a.voltage_V, b.voltage_V, atol=2e-3)
+    np.testing.assert_allclose(a.energy_J, b.energy_J, rtol=2e-3)
+    assert np.all(a.voltage_V >= DFN(**COARSE).cell.v_min_V - 1e-9)
