@@ -136,3 +136,39 @@ def test_bdf_solver_counters_are_consistent():
     assert st["steps"] > 10 and st["newton_iters"] >= st["steps"]
     assert st["residual_evals"] > st["newton_iters"] and st["jacobian_evals"] >= 1
     assert st["restarts"] >= 2  # the discharge and the rest (plus any re-initialisation after a failed step)
+
+
+def test_bdf_follows_ida_on_random_closed_loop_input_sequences():
+    """Seeded random sequences of 1-10 s steps under current (±8C), power (±80 W) or voltage
+    (2.0-3.6 V) from any SOC: the two integrators hit the same limits at the same times, end each
+    step in the same state, and fail (power beyond the near-empty cell) on the same steps."""
+    rng = np.random.default_rng(2026)
+    models = [DFN(sei=SEI_RAMADASS2004, rtol=1e-4, integrator=i) for i in ("bdf", "ida")]
+    worst = 0.0
+    for _ in range(30):
+        soc0 = rng.uniform(0.0, 1.0)
+        steps = []
+        for _ in range(12):
+            mode = int(rng.integers(3))
+            value = (rng.uniform(-8.0, 8.0) * 2.3, rng.uniform(-80.0, 80.0), rng.uniform(2.0, 3.6))[mode]
+            steps.append((float(rng.integers(1, 11)), ("current_A", "power_W", "voltage_V")[mode], float(value)))
+        runs = []
+        for model in models:
+            sim, out = model.simulator(soc0), []
+            for dt, kind, value in steps:
+                try:
+                    out.append(sim.step(dt, **{kind: value}))
+                except SolverError:
+                    out.append(None)
+                    break
+            runs.append(out)
+        a, b = runs
+        assert len(a) == len(b)
+        for x, y in zip(a, b):
+            assert (x is None) == (y is None)
+            if x is None:
+                continue
+            assert x.limit == y.limit and abs(x.t_s - y.t_s) < 0.05
+            assert abs(x.soc - y.soc) < 1e-4
+            worst = max(worst, abs(x.voltage_V - y.voltage_V))
+    assert worst < 2e-3
