@@ -22,6 +22,7 @@
 #endif
 
 #include "dfn_sim_impl.h"
+#include "ida_advance.h"
 
 
 
@@ -360,13 +361,23 @@ static int restart(bc_dfn_sim *s, double tnext, bc_err *err)
     return BC_OK;
 }
 
+struct row_ctx {
+    const bc_dfn_sim *s;
+    double *out, *out_y;
+    int64_t *row;
+};
+
+static void row_cb(void *ctx, double t)
+{
+    struct row_ctx *c = (struct row_ctx *)ctx;
+    bc_dfn_write_row(c->s, t, N_VGetArrayPointer(c->s->yy), c->out, c->out_y, (*c->row)++);
+}
+
 static int ida_run(bc_dfn_sim *s, int64_t nseg, const double *seg_t, const int *seg_mode, const double *seg_val,
                    int64_t nout, const double *t_out, const double *limits, double *out, double *out_y,
                    int64_t *nrow, int *term, bc_err *err)
 {
     int64_t row = 0, k_out = 0;
-    int flag;
-    double tret = s->t;
     *nrow = 0;
     *term = BC_DFN_END;
     for (int q = 0; q < BC_DFN_NLIM; ++q) s->limits[q] = limits[q];
@@ -388,37 +399,18 @@ static int ida_run(bc_dfn_sim *s, int64_t nseg, const double *seg_t, const int *
             }
         while (k_out < nout && t_out[k_out] <= s->t) bc_dfn_write_row(s, t_out[k_out++], N_VGetArrayPointer(s->yy), out, out_y, row++);
         if (tend <= s->t) continue;
-        if ((flag = IDASetStopTime(s->mem, tend)) != IDA_SUCCESS) {
-            bc_ida_fail(err, BC_EINTERNAL, "IDASetStopTime", flag, &s->sink);
+        struct row_ctx rc = { s, out, out_y, &row };
+        double tr = s->t;
+        int q, st = bc_ida_advance(s->mem, tend, s->yy, s->yp, t_out, nout, &k_out, BC_DFN_NLIM, row_cb, &rc,
+                                   "IDASolve", &s->sink, &tr, &q, err);
+        if (st != BC_IDA_END) {
+            /* a failure reports the time of the state IDA returns (the final row, written at done:,
+             * must carry it, not the last output time) */
+            s->t = tr > s->t ? tr : s->t;
+            if (st == BC_IDA_ROOT) *term = q + 1;
+            else err->t_reached = s->t;
+            s->need_ic = 1;
             goto done;
-        }
-        for (;;) {
-            double target = (k_out < nout && t_out[k_out] < tend) ? t_out[k_out] : tend;
-            flag = IDASolve(s->mem, target, &tret, s->yy, s->yp, IDA_NORMAL);
-            if (flag < 0) {
-                bc_ida_fail(err, BC_ESOLVER, "IDASolve", flag, &s->sink);
-                /* IDA returns the solution of its last successful step, at tret: the final row
-                 * (written at done:) must carry that time, not the last output time */
-                if (tret > s->t) s->t = tret;
-                err->t_reached = s->t;
-                s->need_ic = 1;
-                goto done;
-            }
-            if (flag == IDA_ROOT_RETURN) {
-                int info[BC_DFN_NLIM];
-                IDAGetRootInfo(s->mem, info);
-                for (int q = 0; q < BC_DFN_NLIM; ++q)
-                    if (info[q] != 0) {
-                        *term = q + 1;
-                        break;
-                    }
-                s->t = tret;
-                s->need_ic = 1;
-                goto done;
-            }
-            s->t = tret;
-            while (k_out < nout && t_out[k_out] <= tret * (1 + 1e-15)) bc_dfn_write_row(s, t_out[k_out++], N_VGetArrayPointer(s->yy), out, out_y, row++);
-            if (tret >= tend) break;
         }
         s->t = tend;
     }

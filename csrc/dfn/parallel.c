@@ -37,6 +37,7 @@
 #endif
 
 #include "bc_sundials.h"
+#include "ida_advance.h"
 #include "jac_sparse.h"
 #include "parallel.h"
 
@@ -449,14 +450,24 @@ static int restart(bc_dfn_pack *s, double tnext, double from, bc_err *err)
     return BC_OK;
 }
 
+struct row_ctx {
+    bc_dfn_pack *s;
+    double *out;
+    int64_t *row;
+};
+
+static void row_cb(void *ctx, double t)
+{
+    struct row_ctx *c = (struct row_ctx *)ctx;
+    write_row(c->s, t, c->out, (*c->row)++);
+}
+
 int bc_dfn_pack_run(bc_dfn_pack *s, int64_t nseg, const double *seg_t, const double *seg_I, const int *seg_sw,
                     int64_t nout, const double *t_out, const double *limits, double *out, int64_t *nrow, int *term,
                     bc_err *err)
 {
     int64_t row = 0, k_out = 0;
     const int N = s->ncell, nq = bc_pack_nout(N);
-    int flag;
-    double tret = s->t;
     *nrow = 0;
     *term = 0;
     for (int q = 0; q < BC_PACK_NLIM; ++q) s->limits[q] = limits[q];
@@ -494,36 +505,16 @@ int bc_dfn_pack_run(bc_dfn_pack *s, int64_t nseg, const double *seg_t, const dou
             }
         while (k_out < nout && t_out[k_out] <= s->t) write_row(s, t_out[k_out++], out, row++);
         if (tend <= s->t) continue;
-        if ((flag = IDASetStopTime(s->mem, tend)) != IDA_SUCCESS) {
-            bc_ida_fail(err, BC_EINTERNAL, "IDASetStopTime", flag, &s->sink);
+        struct row_ctx rc = { s, out, &row };
+        double tr = s->t;
+        int q, st = bc_ida_advance(s->mem, tend, s->yy, s->yp, t_out, nout, &k_out, BC_PACK_NLIM, row_cb, &rc,
+                                   "IDASolve (pack)", &s->sink, &tr, &q, err);
+        if (st != BC_IDA_END) {
+            s->t = tr > s->t ? tr : s->t;  /* a failure: the time of the state IDA returns */
+            if (st == BC_IDA_ROOT) *term = q + 1;
+            else err->t_reached = s->t;
+            s->need_ic = 1;
             goto done;
-        }
-        for (;;) {
-            double target = (k_out < nout && t_out[k_out] < tend) ? t_out[k_out] : tend;
-            flag = IDASolve(s->mem, target, &tret, s->yy, s->yp, IDA_NORMAL);
-            if (flag < 0) {
-                bc_ida_fail(err, BC_ESOLVER, "IDASolve (pack)", flag, &s->sink);
-                /* yy holds the solution at the last time IDA reached: report that one */
-                if (IDAGetCurrentTime(s->mem, &tret) == IDA_SUCCESS && tret > s->t) s->t = tret;
-                err->t_reached = s->t;
-                s->need_ic = 1;
-                goto done;
-            }
-            if (flag == IDA_ROOT_RETURN) {
-                int info[BC_PACK_NLIM];
-                IDAGetRootInfo(s->mem, info);
-                for (int q = 0; q < BC_PACK_NLIM; ++q)
-                    if (info[q] != 0) {
-                        *term = q + 1;
-                        break;
-                    }
-                s->t = tret;
-                s->need_ic = 1;
-                goto done;
-            }
-            s->t = tret;
-            while (k_out < nout && t_out[k_out] <= tret * (1 + 1e-15)) write_row(s, t_out[k_out++], out, row++);
-            if (tret >= tend) break;
         }
         s->t = tend;
     }
