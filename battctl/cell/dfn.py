@@ -66,8 +66,8 @@ class DFNOptions:
         as an anode surface emptying under a constant-voltage hold of a near-empty cell) is
         repeated by IDA from the run's start before any error is raised; ``Simulator.stats()``
         counts these as ``ida_fallbacks``.  "ida": SUNDIALS IDA, restarted (IDAReInit +
-        IDACalcIC) at every input change.  Same residual and tolerances; measured ~3x faster
-        with "bdf" at the same or smaller error against a tight solution.
+        IDACalcIC) at every input change.  Same residual and tolerances; measured ~4x faster
+        with "bdf" at the same or smaller error against a tight solution (rtol <= 1e-4).
     """
 
     n_neg: int = 10

@@ -58,7 +58,6 @@
                            * h_ic y' (below any tolerance); bdf_linear.h on its conditioning */
 #define BDF_H0FAC 2.0     /* first step after a reset: BDF_H0FAC / ||y'|| (0.5: 12 % slower, 8: error-test
                            * failures) */
-#define BDF_FDSTEPS 20     /* after a Newton failure on the analytic matrix: steps on difference quotients */
 #define BDF_MAXSTEPS 500000
 
 static const double bdf_C[6] = { 0.0, 0.5, 2.0 / 9.0, 3.0 / 22.0, 12.0 / 125.0, 10.0 / 137.0 };
@@ -78,7 +77,6 @@ struct bc_dfn_bdf {
     int64_t ndiff;
     bdf_lin lin[2];        /* iteration matrices: [0] the steps', [1] the consistent initialisation's */
     int nsetup;            /* steps since the steps' matrix was last computed */
-    int fd_left;           /* analytic Jacobian: accepted steps still on difference quotients (see setup_matrix) */
     double g_prev[BC_DFN_NLIM];
 };
 
@@ -199,39 +197,28 @@ static void interp(const bc_dfn_bdf *b, int m, double t, double *out)
 
 /* ---------------------------------------------------------------- Newton */
 
-/*
- * Iteration matrix dF/dy + c0 dF/dy' at (y, yp), factorised.  0 ok, 1 residual failure, -1 solver error.
- * use_fd: difference quotients although the analytic Jacobian is selected.  The callers ask for them
- * when Newton failed on a fresh analytic matrix (a step: for the next BDF_FDSTEPS steps; the
- * initialisation: its last two attempts): near an emptied particle surface (the sqrt(c_s) of the
- * exchange current) the tangent overshoots to c_s < 0 where the increment-sized secant converges
- * (a near-empty cell held at 2.0 V).
- */
-static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const double *y, const double *yp,
-                        int use_fd)
+/* Iteration matrix dF/dy + c0 dF/dy' at (y, yp), factorised.  0 ok, 1 residual failure or a
+ * derivative not finite at this iterate (recoverable), -1 solver error. */
+static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const double *y, const double *yp)
 {
     const bc_dfn_model *m = &s->m;
     s->stats[2] += 1;
-    int rc;
     double *val = b->jval;
-    if (s->analytic && !use_fd) {
-        rc = bc_dfn_jac_analytic(m, &s->csc, s->mode, s->value, c0, y, val);
-        if (rc == 1) return 1;  /* not finite at this iterate: recoverable */
-        rc = rc == 0 ? 0 : -1;
+    if (s->analytic) {
+        int rc = bc_dfn_jac_analytic(m, &s->csc, s->mode, s->value, c0, y, val);
+        if (rc != 0) return rc == 1 ? 1 : -1;  /* 1: not finite at this iterate (recoverable) */
     } else {
-        rc = bc_dfn_residual(m, y, yp, s->mode, s->value, b->ytmp);
         s->stats[1] += 1 + s->csc.ncolor;
-        if (rc != 0) return 1;
+        if (bc_dfn_residual(m, y, yp, s->mode, s->value, b->ytmp) != 0) return 1;
         const double *av = N_VGetArrayPointer(s->atolv);
         const double sq = 1.4901161193847656e-08;
         for (int64_t k = 0; k < m->n; ++k) {
             double a1 = s->rtol * fabs(y[k]) + av[k], a2 = sq * s->scale[k];
             s->incfloor[k] = a1 > a2 ? a1 : a2;
         }
-        rc = bc_dfn_jac_fd(m, &s->csc, s->mode, s->value, c0, y, yp, b->ytmp, s->incfloor, b->w1, b->w2, b->w3, val);
-        if (rc != 0) return 1;
+        if (bc_dfn_jac_fd(m, &s->csc, s->mode, s->value, c0, y, yp, b->ytmp, s->incfloor, b->w1, b->w2, b->w3, val) != 0)
+            return 1;
     }
-    if (rc != 0) return -1;
     if (bdf_lin_factor(L, s, &b->plan, val, c0) != 0) return 1;
     if (L == &b->lin[0]) b->nsetup = 0;
     return 0;
@@ -306,7 +293,7 @@ static int ic_solve(bc_dfn_sim *s, bc_dfn_bdf *b)
     int rc = 1;
     for (int attempt = 0; attempt < 4 && rc == 1; ++attempt) {
         for (int64_t i = 0; i < n; ++i) b->yp[i] = c0 * b->y[i] + b->hsum[i];
-        int st = setup_matrix(s, b, L, c0, b->y, b->yp, attempt >= 2);
+        int st = setup_matrix(s, b, L, c0, b->y, b->yp);
         if (st < 0) return -1;
         if (st > 0) return 1;
         rc = newton(s, b, L, c0, b->hsum, b->y, b->yp, 8, 1);
@@ -355,7 +342,6 @@ static void restart_history(bc_dfn_bdf *b, double t, const double *y)
 static int reset(bc_dfn_sim *s, bc_dfn_bdf *b, double tnext, bc_err *err)
 {
     s->stats[5] += 1;
-    b->fd_left = 0;  /* a run from a given state and input does not depend on what ran before */
     double target = s->value;
     double *y = N_VGetArrayPointer(s->yy), *y_in = N_VGetArrayPointer(s->ysave);
     memcpy(y_in, y, (size_t)b->n * sizeof(double));
@@ -463,15 +449,13 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         }
         set_ewt(s, b, b->hist[0]);
         memcpy(b->y, b->ypred, (size_t)n * sizeof(double));
-        int fresh = 0;  /* 1: the matrix was set up at this step's predictor (0: reused, or it failed) */
-        int setup_tried = 0;
+        int fresh = 0;
         bdf_lin *L = &b->lin[0];
         if (L->cjJ == 0.0 || c0 / L->cjJ > BDF_DCJ || L->cjJ / c0 > BDF_DCJ || b->nsetup >= BDF_MSBJ) {
             for (int64_t i = 0; i < n; ++i) b->yp[i] = c0 * b->y[i] + b->hsum[i];
-            int st = setup_matrix(s, b, L, c0, b->y, b->yp, b->fd_left > 0);
+            int st = setup_matrix(s, b, L, c0, b->y, b->yp);
             if (st < 0) goto linfail;
             fresh = st == 0;
-            setup_tried = 1;
             if (st > 0) goto newton_failed;
         }
         /* after repeated failures allow a longer (full-Newton) iteration: strongly nonlinear
@@ -482,10 +466,8 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         if (rc > 0 && !fresh) {
             memcpy(b->y, b->ypred, (size_t)n * sizeof(double));
             for (int64_t i = 0; i < n; ++i) b->yp[i] = c0 * b->y[i] + b->hsum[i];
-            int st = setup_matrix(s, b, L, c0, b->y, b->yp, b->fd_left > 0);
+            int st = setup_matrix(s, b, L, c0, b->y, b->yp);
             if (st < 0) goto linfail;
-            fresh = st == 0;
-            setup_tried = 1;
             rc = st > 0 ? 1 : newton(s, b, L, c0, b->hsum, b->y, b->yp, maxit, 0);
             if (rc < 0) goto linfail;
         }
@@ -493,11 +475,6 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         newton_failed:
             s->stats[6] += 1;
             ++ncf;
-            /* a fresh analytic matrix did not converge, or was not finite: the retry on difference quotients */
-            if (s->analytic && setup_tried && b->fd_left == 0) {
-                L->cjJ = 0.0;
-                b->fd_left = BDF_FDSTEPS;
-            }
             b->h = 0.25 * h;
             if (ncf >= 3) b->k = 1;
             if (ncf == 4) reconsist(s, b);
@@ -522,7 +499,6 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         /* accepted: order and step size for the next step */
         s->stats[0] += 1;
         b->nsetup += 1;
-        if (b->fd_left > 0) --b->fd_left;
         int knew = k;
         double Ek = E;
         if (b->nh >= k + 1 && b->nsame >= k) {
