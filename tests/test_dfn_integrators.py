@@ -172,3 +172,24 @@ def test_bdf_follows_ida_on_random_closed_loop_input_sequences():
             assert abs(x.soc - y.soc) < 1e-4
             worst = max(worst, abs(x.voltage_V - y.voltage_V))
     assert worst < 2e-3
+
+
+@pytest.mark.parametrize("soc0, hold_V, power_W", [(0.05, 2.02, -19.3), (0.1, 2.05, 11.66), (0.08, 2.02, 5.0)])
+def test_power_after_a_low_voltage_hold_lands_on_the_cells_root(soc0, hold_V, power_W):
+    """A near-empty cell held near the cut-off draws 15-32 A; asked next for a power it can deliver,
+    P = V I has a second root below the maximum-power point (0.1-0.2 V, or V < 0 with the current
+    against the power's sign) that Newton from the hold state can reach.  The BDF must take the
+    cell's root, the one IDA's line search finds: no cut-off, V I = P, the current along P."""
+    runs = []
+    for integrator in ("bdf", "ida"):
+        sim = DFN(sei=SEI_RAMADASS2004, rtol=1e-4, integrator=integrator).simulator(soc0)
+        hold = sim.step(6.0, voltage_V=hold_V)
+        assert hold.current_A > 9.0  # the hold is far beyond the power step's current
+        runs.append(sim.step(8.0, power_W=power_W))
+    bdf, ida = runs
+    assert bdf.limit is None and bdf.t_s == pytest.approx(14.0)
+    assert bdf.voltage_V > 2.0 and np.sign(bdf.current_A) == np.sign(power_W)
+    assert bdf.voltage_V * bdf.current_A == pytest.approx(power_W, rel=1e-5)  # to the Newton tolerance
+    assert bdf.voltage_V == pytest.approx(ida.voltage_V, abs=2e-3)
+    assert bdf.soc == pytest.approx(ida.soc, abs=1e-4)
+

@@ -277,8 +277,29 @@ converged:
 
 /* ---------------------------------------------------------------- consistent initialisation */
 
+/*
+ * Which root of P = V I the consistent state b->y is on.  At a given (differential) state P(I) rises
+ * to the cell's maximum power and falls beyond it, so a power has two roots; the cell's is the one
+ * where more power draws more current, dI/dP > 0 (the other lies below about half the open-circuit
+ * voltage, or at V < 0 with the current against the power's sign).  dy/dP solves M dy/dP = e_I
+ * (the input row is V I - P), with M the iteration matrix at b->y.  0 the cell's root, 2 the other,
+ * 1 matrix failure (recoverable), -1 solver error.
+ */
+static int power_branch(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0)
+{
+    const int64_t n = b->n, iI = bc_dfn_i_I(&s->m);
+    int st = setup_matrix(s, b, L, c0, b->y, b->yp);
+    if (st != 0) return st < 0 ? -1 : 1;
+    memset(b->res, 0, (size_t)n * sizeof(double));
+    b->res[iI] = 1.0;
+    if (bdf_lin_solve(L, &b->plan, b->res, b->del) != 0) return -1;
+    return b->del[iI] > 0.0 ? 0 : 2;
+}
+
 /* One implicit-Euler step of BDF_HIC from s->yy under the current input; on success s->yy holds
- * the consistent state (differential components unchanged) and b->yp0 its derivative. */
+ * the consistent state (differential components unchanged) and b->yp0 its derivative.  0 ok,
+ * 1 Newton failure (recoverable), 2 (power input) converged to the root of P = V I that is not
+ * the cell's (power_branch), -1 solver error. */
 static int ic_solve(bc_dfn_sim *s, bc_dfn_bdf *b)
 {
     const int64_t n = b->n;
@@ -303,10 +324,14 @@ static int ic_solve(bc_dfn_sim *s, bc_dfn_bdf *b)
         s->stats[6] += 1;
         return 1;
     }
-    for (int64_t i = 0; i < n; ++i) {
+    for (int64_t i = 0; i < n; ++i)
         if (!isfinite(b->y[i])) return 1;
-        if (b->mask[i] == 0.0) y0[i] = b->y[i];
+    if (s->mode == BC_DFN_POWER) {
+        int br = power_branch(s, b, L, c0);
+        if (br != 0) return br;
     }
+    for (int64_t i = 0; i < n; ++i)
+        if (b->mask[i] == 0.0) y0[i] = b->y[i];
     /* y' of the consistent state from the residual itself: every differential row is m_i y'_i
      * minus terms in y (residual.c), so y'_i = -F_i(y, 0) / (F_i(y, e) - F_i(y, 0)) */
     memset(b->yp, 0, (size_t)n * sizeof(double));
@@ -346,6 +371,23 @@ static int reset(bc_dfn_sim *s, bc_dfn_bdf *b, double tnext, bc_err *err)
     double *y = N_VGetArrayPointer(s->yy), *y_in = N_VGetArrayPointer(s->ysave);
     memcpy(y_in, y, (size_t)b->n * sizeof(double));
     int st = ic_solve(s, b);
+    if (st == 2) {
+        /* power on the other root: start from the current the old voltage gives at this power,
+         * which lies on the cell's side of the maximum (the voltage rises as the current falls) */
+        memcpy(y, y_in, (size_t)b->n * sizeof(double));
+        double v_in = bc_dfn_voltage(&s->m, y);
+        st = 1;
+        if (v_in > 0.0 && isfinite(v_in)) {
+            s->mode = BC_DFN_CURRENT;
+            s->value = target / v_in;
+            st = ic_solve(s, b);
+            s->mode = BC_DFN_POWER;
+            s->value = target;
+            if (st == 0) st = ic_solve(s, b);
+            if (st == 2) st = 1;
+        }
+        if (st == 1) memcpy(y, y_in, (size_t)b->n * sizeof(double));
+    }
     for (int nsub = 8; st == 1 && nsub <= 64; nsub *= 8) {
         /* continuation from the value the old state delivers (its algebraic part is consistent
          * with the previous input unless this is the first start) */
