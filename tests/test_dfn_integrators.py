@@ -193,3 +193,18 @@ def test_power_after_a_low_voltage_hold_lands_on_the_cells_root(soc0, hold_V, po
     assert bdf.voltage_V == pytest.approx(ida.voltage_V, abs=2e-3)
     assert bdf.soc == pytest.approx(ida.soc, abs=1e-4)
 
+
+@pytest.mark.skipif(not _core.have_klu(), reason="this build has no KLU")
+@pytest.mark.parametrize("c_rate", [1.0, 3.0])
+def test_a_current_step_on_a_rested_full_cell_is_made_consistent_without_continuation(c_rate):
+    """The kinetic rows are Butler-Volmer solved for the overpotential (residual.c): Newton from the
+    rested state reaches the loaded one directly.  In the sinh form its first iterate overshot the
+    overpotential (sinh(27) for 1C), and the input had to be ramped in 8 sub-steps: 39 (1C) and 60
+    (3C) iterations with 11-13 matrices, against 11-13 iterations and 3 matrices here."""
+    mesh = dict(n_neg=20, n_sep=20, n_pos=20, n_r_neg=20, n_r_pos=20)
+    sim = DFN(sei=SEI_RAMADASS2004, rtol=1e-4, **mesh).simulator(1.0)
+    before = sim.stats()
+    r = sim.step(1e-4, current_A=2.3 * c_rate)
+    st = {k: sim.stats()[k] - before[k] for k in before}
+    assert r.limit is None and r.voltage_V < sim.model.ocv(1.0) - 0.05
+    assert st["newton_iters"] <= 16 and st["jacobian_evals"] <= 4

@@ -92,8 +92,10 @@ def residual(cell: CellParameters, sei: SEIParameters, mesh: tuple[int, int, int
         ocp = ocp_neg(csurf / cmax) if which == "n" else ocp_pos(csurf / cmax)
         eta = phi1 - phi2[nodes] - ocp - drop
         prod = ce[nodes] * csurf * (cmax - csurf)
-        i0 = np.where(prod > 0, k * np.abs(prod) ** c.transfer_coefficient, 0.0)
-        res[lay.J(which)] = j1 - 2.0 * a * i0 * np.sinh(c.transfer_coefficient * f_rt * eta)
+        # 2.17 solved for the overpotential [V] (the row form of residual.c); NaN where the surface
+        # concentration is outside (0, c1max), outside the model's domain
+        i0 = np.where(prod > 0, k * np.abs(prod) ** c.transfer_coefficient, np.nan)
+        res[lay.J(which)] = eta - np.arcsinh(j1 / (2.0 * a * i0)) / (c.transfer_coefficient * f_rt)
 
         # spherical shells: flux through face areas over shell volumes
         rf = np.arange(nr + 1) * dr

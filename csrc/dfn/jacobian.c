@@ -164,7 +164,6 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
             d_cs[q] = (q == VN ? 1.0 : 0.0) - g * d_j1[q];
         }
         double du = (r == 0 ? docp_neg(csurf / cmax) : docp_pos(csurf / cmax)) / cmax;
-        double eta = phi1 - phi2 - (r == 0 ? bc_ocp_neg(csurf / cmax) : bc_ocp_pos(csurf / cmax)) - drop;
         for (int q = 0; q < NV; ++q)
             d_eta[q] = (q == VP1 ? 1.0 : 0.0) - (q == VP2 ? 1.0 : 0.0) - du * d_cs[q] - d_drop[q];
         double prod = ce * csurf * (cmax - csurf);
@@ -173,12 +172,17 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
             i0 = kr * pow(prod, al);
             di0_dprod = al * i0 / prod;
         }
-        double sh = sinh(al * f * eta), ch = cosh(al * f * eta);
+        /* row eta - asinh(u) / (al f), u = j1 / (2 a i0); outside the domain (residual.c) */
+        if (!(i0 > 0.0)) {
+            bad |= 1;
+            continue;
+        }
+        double u = j1 / (2.0 * a * i0), w = 1.0 / (al * f * sqrt(1.0 + u * u));
         for (int q = 0; q < NV; ++q) {
             if (col[q] < 0) continue;
             double dprod = (q == VCE ? csurf * (cmax - csurf) : 0.0) + ce * (cmax - 2.0 * csurf) * d_cs[q];
-            double dbv = 2.0 * a * (di0_dprod * dprod * sh + i0 * ch * al * f * d_eta[q]);
-            add(csc, val, iJ, col[q], d_j1[q] - dbv, &bad);
+            double du_q = (d_j1[q] - u * 2.0 * a * di0_dprod * dprod) / (2.0 * a * i0);
+            add(csc, val, iJ, col[q], d_eta[q] - w * du_q, &bad);
         }
 
         /* ---- shells */

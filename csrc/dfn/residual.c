@@ -28,7 +28,12 @@
  *          i2 = 0 at x = 0 and x = L
  *   (2.17) J_1 = a i0 [exp(alpha F eta / RT) - exp(-alpha F eta / RT)] = 2 a i0 sinh(alpha F eta / RT)
  *          (standard Butler-Volmer with alpha_a = alpha_c = alpha; the thesis drops the factor 2),
- *          i0 = k (c2 c1s (c1max - c1s))^alpha
+ *          i0 = k (c2 c1s (c1max - c1s))^alpha.  The row is written solved for the overpotential,
+ *          eta - RT/(alpha F) asinh(J_1 / (2 a i0)) = 0 [V]: the same equation, but Newton's
+ *          linearisation of sinh overshoots after a current step (a 1C step on a rested full cell
+ *          diverged and needed input continuation: 39 iterations and 11 matrices, against 11 and 3
+ *          in this form; whole 1C discharge 13 matrices instead of 29 with difference quotients).
+ *          A state with c1s outside (0, c1max) is outside the model's domain (residual status 1).
  *   (2.18) eta_n = phi1 - phi2 - U_n(c1s/c1max) - J_n R_film / a_n,   eta_p = phi1 - phi2 - U_p(c1s/c1max)
  *   (2.23) R_film = R_SEI + delta / kappa_P
  *   (2.24) d delta/dt = -M_P J_sd / (a_n rho_P F)
@@ -45,8 +50,8 @@
  *   r: nr uniform shells per particle; unknowns are shell averages; face fluxes
  *      D (c_{i+1} - c_i)/dr on the face areas; the outer face carries -J_1/(aF).  Surface
  *      concentration c1s = c_{nr-1} - J_1 dr / (2 a F D1) (half-shell extrapolation).
- *   Residual rows: d/dt terms minus fluxes per unit volume (mol/m^3/s); kinetic rows J - J_BV
- *   (A/m^3); film row (m/s); input row.  The current balances (A/m^3) are multiplied by
+ *   Residual rows: d/dt terms minus fluxes per unit volume (mol/m^3/s); kinetic rows
+ *   eta - eta_BV(J_1) (V); film row (m/s); input row.  The current balances (A/m^3) are multiplied by
  *   dx^2/sigma_eff (solid) and dx^2/kappa_eff(ce0) (electrolyte), i.e. written in volts: with
  *   sigma = 100 S/m their raw rows are ~1e12 times larger than the kinetic rows, and the band LU's
  *   partial pivoting then loses the Newton corrections (4000 convergence failures per 1C discharge
@@ -155,7 +160,8 @@ int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, i
 
 /* Anode kinetics at one node: side-reaction current and intercalation residual. */
 typedef struct {
-    double jsd, j1, csurf, eta, eta_sd, res;  /* res = J_1 - J_BV */
+    double jsd, j1, csurf, eta, eta_sd, res;  /* res = eta - eta_BV(J_1) [V] */
+    int outside;  /* c1s not in (0, c1max) (or c2 <= 0): no exchange current defined */
 } bc_dfn_kin;
 
 static inline bc_dfn_kin kinetics(const bc_dfn_model *m, int electrode, double cs_last, double ce, double phi1,
@@ -182,16 +188,12 @@ static inline bc_dfn_kin kinetics(const bc_dfn_model *m, int electrode, double c
         k.eta = phi1 - phi2 - bc_ocp_pos(k.csurf / cmax);
     }
     double prod = ce * k.csurf * (cmax - k.csurf);
-    double i0 = prod > 0.0 ? kr * (p->alpha == 0.5 ? sqrt(prod) : pow(prod, p->alpha)) : 0.0;
-    /* sinh from one exp away from 0 (libm's sinh goes through expm1: ~8 % of a drive cycle) */
-    double xs = p->alpha * m->F_RT * k.eta, sh;
-    if (fabs(xs) > 0.1 && fabs(xs) < 700.0) {
-        double e = exp(xs);
-        sh = 0.5 * (e - 1.0 / e);
-    } else {
-        sh = sinh(xs);
-    }
-    k.res = k.j1 - 2.0 * a * i0 * sh;
+    /* 2.17 solved for the overpotential (see the header); a surface beyond empty or full (only a
+     * Newton iterate gets there) is outside the model's domain: res is NaN and the caller cuts the
+     * step */
+    k.outside = !(prod > 0.0);
+    double i0 = k.outside ? 0.0 : kr * (p->alpha == 0.5 ? sqrt(prod) : pow(prod, p->alpha));
+    k.res = k.outside ? NAN : k.eta - asinh(k.j1 / (2.0 * a * i0)) / (p->alpha * m->F_RT);
     return k;
 }
 
@@ -263,6 +265,7 @@ int bc_dfn_residual(const bc_dfn_model *m, const double *y, const double *yp, in
         double delta = (r == 0) ? y[bc_dfn_i_delta(m, ix)] : 0.0;
         bc_dfn_kin k = kinetics(m, r == 0 ? 0 : 1, y[ics + nr - 1], ce, phi1, phi2, J, delta);
         res[iJ] = k.res;
+        bad |= k.outside;
         double j1 = k.j1;
         for (int i = 0; i < nr; ++i) {
             double in = (i > 0) ? fin[i] * D * (y[ics + i] - y[ics + i - 1]) / dr : 0.0;
