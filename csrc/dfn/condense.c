@@ -10,7 +10,7 @@
 
 void bc_dfn_cplan_free(bc_dfn_cplan *p)
 {
-    void *arr[] = { p->red, p->rinv, p->p0, p->pn, p->colptr, p->rowval, p->qmap, p->qlo, p->qdi, p->qup, p->ncol, p->colr,
+    void *arr[] = { p->red, p->rinv, p->p0, p->pn, p->grp, p->pshell, p->colptr, p->rowval, p->qmap, p->qlo, p->qdi, p->qup, p->ncol, p->colr,
                     p->prent_ptr, p->prent_shell, p->prent_slot, p->prent_q, p->rpent_ptr, p->rpent_row,
                     p->rpent_shell, p->rpent_q, p->rpent_fill };
     for (size_t k = 0; k < sizeof arr / sizeof arr[0]; ++k) free(arr[k]);
@@ -22,7 +22,8 @@ void bc_dfn_cnum_free(bc_dfn_cnum *num)
     free(num->tl);
     free(num->td);
     free(num->tu);
-    free(num->X);
+    free(num->z);
+    free(num->cv);
     free(num->rpval);
     free(num->val);
     free(num->w);
@@ -36,11 +37,12 @@ int bc_dfn_cnum_alloc(const bc_dfn_cplan *p, bc_dfn_cnum *num)
     num->tl = (double *)calloc(n, sizeof(double));
     num->td = (double *)calloc(n, sizeof(double));
     num->tu = (double *)calloc(n, sizeof(double));
-    num->X = (double *)calloc(n * (size_t)p->maxc, sizeof(double));
+    num->z = (double *)calloc(n, sizeof(double));
+    num->cv = (double *)calloc((size_t)(p->npart > 0 ? p->npart : 1) * (size_t)p->maxc, sizeof(double));
     num->rpval = (double *)calloc((size_t)(p->rpent_ptr[p->npart] > 0 ? p->rpent_ptr[p->npart] : 1), sizeof(double));
     num->val = (double *)calloc((size_t)(p->nnz > 0 ? p->nnz : 1), sizeof(double));
     num->w = (double *)calloc(n, sizeof(double));
-    if (!num->tl || !num->td || !num->tu || !num->X || !num->rpval || !num->val || !num->w) {
+    if (!num->tl || !num->td || !num->tu || !num->z || !num->cv || !num->rpval || !num->val || !num->w) {
         bc_dfn_cnum_free(num);
         return -1;
     }
@@ -92,9 +94,12 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
     p->rpent_ptr = (int64_t *)calloc((size_t)p->npart + 1, sizeof(int64_t));
     prcount = (int64_t *)calloc((size_t)p->npart + 1, sizeof(int64_t));
     rpcount = (int64_t *)calloc((size_t)p->npart + 1, sizeof(int64_t));
+    p->grp = (int *)malloc(((size_t)p->npart + 1) * sizeof(int));
+    p->pshell = (int64_t *)malloc((size_t)(p->npart > 0 ? p->npart : 1) * sizeof(int64_t));
     if (!p->red || !part || !p->p0 || !p->pn || !p->qmap || !p->qlo || !p->qdi || !p->qup || !p->ncol || !p->colr ||
-        !p->prent_ptr || !p->rpent_ptr || !prcount || !rpcount)
+        !p->prent_ptr || !p->rpent_ptr || !prcount || !rpcount || !p->grp || !p->pshell)
         goto nomem;
+    for (int pk = 0; pk < p->npart; ++pk) p->pshell[pk] = -1;
     for (int64_t i = 0; i < n; ++i) {
         part[i] = -1;
         p->qlo[i] = p->qdi[i] = p->qup[i] = -1;
@@ -134,6 +139,8 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
                 else p->qup[r] = q;
             } else if (part[r] >= 0) {
                 int pk = (int)part[r], slot = -1;
+                if (p->pshell[pk] < 0) p->pshell[pk] = r;
+                else if (p->pshell[pk] != r) { ok = 0; break; }  /* A_PR in two rows: not rank one */
                 for (int s2 = 0; s2 < p->ncol[pk]; ++s2)
                     if (p->colr[pk * CMAXC + s2] == p->red[j]) slot = s2;
                 if (slot < 0) {
@@ -154,6 +161,10 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
         bc_dfn_cplan_free(p);
         return BC_OK;
     }
+    p->ngrp = 0;
+    for (int pk = 0; pk < p->npart; ++pk)
+        if (pk == 0 || p->pn[pk] != p->pn[pk - 1]) p->grp[p->ngrp++] = pk;
+    p->grp[p->ngrp] = p->npart;
     for (int pk = 0; pk < p->npart; ++pk) {
         p->prent_ptr[pk + 1] = p->prent_ptr[pk] + prcount[pk + 1];
         p->rpent_ptr[pk + 1] = p->rpent_ptr[pk] + rpcount[pk + 1];
@@ -233,13 +244,13 @@ nomem:
 }
 
 /* Thomas solve in place on the shells of particle k (factors in num). */
-static inline void thomas(const bc_dfn_cplan *p, const bc_dfn_cnum *num, int k, double *x, int64_t stride)
+static inline void thomas(const bc_dfn_cplan *p, const bc_dfn_cnum *num, int k, double *x)
 {
     const int64_t a = p->p0[k];
     const int nk = p->pn[k];
     x[0] *= num->td[a];
-    for (int i = 1; i < nk; ++i) x[i * stride] = (x[i * stride] - num->tl[a + i] * x[(i - 1) * stride]) * num->td[a + i];
-    for (int i = nk - 2; i >= 0; --i) x[i * stride] -= num->tu[a + i] * x[(i + 1) * stride];
+    for (int i = 1; i < nk; ++i) x[i] = (x[i] - num->tl[a + i] * x[i - 1]) * num->td[a + i];
+    for (int i = nk - 2; i >= 0; --i) x[i] -= num->tu[a + i] * x[i + 1];
 }
 
 int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
@@ -268,18 +279,20 @@ int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
             }
             num->tu[g] = up * num->td[g];
         }
-        /* X = A_PP^-1 A_PR, slot by slot */
-        double *X = num->X + a * C;
-        memset(X, 0, (size_t)nk * C * sizeof(double));
-        for (int64_t e = p->prent_ptr[k]; e < p->prent_ptr[k + 1]; ++e)
-            X[(p->prent_shell[e] - a) * C + p->prent_slot[e]] += fv[p->prent_q[e]];
-        for (int s2 = 0; s2 < p->ncol[k]; ++s2) thomas(p, num, k, X + s2, C);
-        /* Schur fill: S[r, c_m] -= A_RP[r, i] X[i, m] */
+        /* A_PP^-1 A_PR = z c^T: z = A_PP^-1 e_s*, c the A_PR row by column slot */
+        double *z = num->z + a, *cv = num->cv + (int64_t)k * C;
+        memset(z, 0, (size_t)nk * sizeof(double));
+        memset(cv, 0, (size_t)C * sizeof(double));
+        if (p->pshell[k] < 0) continue;  /* no coupling to R: z = 0 */
+        z[p->pshell[k] - a] = 1.0;
+        thomas(p, num, k, z);
+        for (int64_t e = p->prent_ptr[k]; e < p->prent_ptr[k + 1]; ++e) cv[p->prent_slot[e]] += fv[p->prent_q[e]];
+        /* Schur fill: S[r, c_m] -= A_RP[r, i] z_i c_m */
         for (int64_t e = p->rpent_ptr[k]; e < p->rpent_ptr[k + 1]; ++e) {
             double v = fv[p->rpent_q[e]];
             num->rpval[e] = v;
-            const double *xi = X + (p->rpent_shell[e] - a) * C;
-            for (int s2 = 0; s2 < p->ncol[k]; ++s2) num->val[p->rpent_fill[e * C + s2]] -= v * xi[s2];
+            const double vz = v * z[p->rpent_shell[e] - a];
+            for (int s2 = 0; s2 < p->ncol[k]; ++s2) num->val[p->rpent_fill[e * C + s2]] -= vz * cv[s2];
         }
     }
     return 0;
@@ -288,20 +301,29 @@ int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
 void bc_dfn_condense_rhs(const bc_dfn_cplan *p, bc_dfn_cnum *num, const double *b, double *bR)
 {
     const int64_t *rinv = p->rinv;
+    const double *tl = num->tl, *td = num->td, *tu = num->tu;
+    double *w = num->w;
     for (int64_t k = 0; k < p->nr; ++k) bR[k] = b[rinv[k]];
-    for (int k = 0; k < p->npart; ++k) {
-        const int64_t a = p->p0[k];
-        const int nk = p->pn[k];
-        double *w = num->w + a;
-        const double *tl = num->tl + a, *td = num->td + a, *tu = num->tu + a, *bb = b + a;
-        /* thomas() with the copy fused in and unit stride (the per-Newton-iteration path; the
-         * strided call with a separate copy measured 5-10 % slower on whole runs) */
-        w[0] = bb[0] * td[0];
-        for (int i = 1; i < nk; ++i) w[i] = (bb[i] - tl[i] * w[i - 1]) * td[i];
-        for (int i = nk - 2; i >= 0; --i) w[i] -= tu[i] * w[i + 1];
-        for (int64_t e = p->rpent_ptr[k]; e < p->rpent_ptr[k + 1]; ++e)
-            bR[p->rpent_row[e]] -= num->rpval[e] * num->w[p->rpent_shell[e]];
+    /* w = A_PP^-1 b_P: the Thomas sweeps of a run of equal particles advance shell by shell over
+     * all of them, so that the particles' dependency chains overlap */
+    for (int g = 0; g < p->ngrp; ++g) {
+        const int k0 = p->grp[g], k1 = p->grp[g + 1], nk = p->pn[k0];
+        const int64_t *p0 = p->p0;
+        for (int k = k0; k < k1; ++k) w[p0[k]] = b[p0[k]] * td[p0[k]];
+        for (int i = 1; i < nk; ++i)
+            for (int k = k0; k < k1; ++k) {
+                const int64_t q = p0[k] + i;
+                w[q] = (b[q] - tl[q] * w[q - 1]) * td[q];
+            }
+        for (int i = nk - 2; i >= 0; --i)
+            for (int k = k0; k < k1; ++k) {
+                const int64_t q = p0[k] + i;
+                w[q] -= tu[q] * w[q + 1];
+            }
     }
+    for (int k = 0; k < p->npart; ++k)
+        for (int64_t e = p->rpent_ptr[k]; e < p->rpent_ptr[k + 1]; ++e)
+            bR[p->rpent_row[e]] -= num->rpval[e] * w[p->rpent_shell[e]];
 }
 
 void bc_dfn_expand(const bc_dfn_cplan *p, const bc_dfn_cnum *num, const double *xR, double *x)
@@ -312,15 +334,11 @@ void bc_dfn_expand(const bc_dfn_cplan *p, const bc_dfn_cnum *num, const double *
     for (int k = 0; k < p->npart; ++k) {
         const int64_t a = p->p0[k];
         const int64_t *cols = p->colr + (int64_t)k * C;
-        const int nc = p->ncol[k];
-        double xc[CMAXC];
-        for (int s2 = 0; s2 < nc; ++s2) xc[s2] = xR[cols[s2]];
-        const double *X = num->X + a * C, *w = num->w + a;
+        const double *cv = num->cv + (int64_t)k * C;
+        double s = 0.0;  /* c^T x_R */
+        for (int s2 = 0; s2 < p->ncol[k]; ++s2) s += cv[s2] * xR[cols[s2]];
+        const double *z = num->z + a, *w = num->w + a;
         double *xo = x + a;
-        for (int i = 0; i < p->pn[k]; ++i) {
-            double v = w[i];
-            for (int s2 = 0; s2 < nc; ++s2) v -= X[i * C + s2] * xc[s2];
-            xo[i] = v;
-        }
+        for (int i = 0; i < p->pn[k]; ++i) xo[i] = w[i] - z[i] * s;
     }
 }

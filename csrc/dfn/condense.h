@@ -11,8 +11,12 @@
  *                                   dP = A_PP^-1 (b_P - A_PR dR)  per particle,
  *
  * with one Thomas solve per particle and KLU only on the R block (its pattern, plus the Schur
- * fill, fixed at set-up).  The structure is checked on the actual pattern when the plan is built;
- * where it does not hold the caller keeps the full matrix.
+ * fill, fixed at set-up).  A_PR has one row per particle (the outer shell s*), so
+ * A_PP^-1 A_PR = z c^T is of rank one: z = A_PP^-1 e_s*, c the outer shell's R coefficients.  The
+ * Thomas sweeps of the right-hand side run over all particles of equal size at once (the sweep
+ * of one particle is a chain of dependent operations; interleaved, the chains overlap).  The
+ * structure is checked on the actual pattern when the plan is built; where it does not hold the
+ * caller keeps the full matrix.
  */
 #ifndef BC_DFN_CONDENSE_H
 #define BC_DFN_CONDENSE_H
@@ -34,6 +38,9 @@ typedef struct bc_dfn_cplan {
     int64_t *p0;                   /* first shell (full index) of particle k */
     int *pn;                       /* shells of particle k */
     int maxn;                      /* largest pn */
+    int ngrp;                      /* runs of consecutive particles with equal pn */
+    int *grp;                      /* particles grp[g] .. grp[g+1]-1 form run g (ngrp + 1 entries) */
+    int64_t *pshell;               /* per particle: the shell (full index) of its A_PR row */
     /* reduced CSC pattern */
     sunindextype *colptr, *rowval;
     int64_t nnz;
@@ -53,10 +60,11 @@ typedef struct bc_dfn_cplan {
     int64_t *rpent_row, *rpent_shell, *rpent_q, *rpent_fill;  /* fill: [e * maxc + m] */
 } bc_dfn_cplan;
 
-/* The numeric part of one matrix: Thomas factors, X = A_PP^-1 A_PR, A_RP values, reduced values. */
+/* The numeric part of one matrix: Thomas factors, A_PP^-1 A_PR = z c^T, A_RP values, reduced values. */
 typedef struct bc_dfn_cnum {
     double *tl, *td, *tu;          /* per full shell index: Thomas sub, inverse pivot, modified super */
-    double *X;                     /* per full shell index: maxc slots */
+    double *z;                     /* per full shell index: A_PP^-1 e_s* of its particle */
+    double *cv;                    /* per particle: maxc slots, the A_PR row (colr order) */
     double *rpval;                 /* A_RP values per entry */
     double *val;                   /* reduced CSC values (before equilibration) */
     double *w;                     /* work, length n */
