@@ -152,8 +152,11 @@ static double wrms_diff2(const double *a, const double *c, const double *w, cons
 
 static void set_ewt(const bc_dfn_sim *s, bc_dfn_bdf *b, const double *y)
 {
-    const double *av = N_VGetArrayPointer(s->atolv);
-    for (int64_t i = 0; i < b->n; ++i) b->ewt[i] = 1.0 / (s->rtol * fabs(y[i]) + av[i]);
+    const double *restrict av = N_VGetArrayPointer(s->atolv), *restrict yy = y;
+    double *restrict ewt = b->ewt;
+    const double rtol = s->rtol;
+    const int64_t n = b->n;
+    for (int64_t i = 0; i < n; ++i) ewt[i] = 1.0 / (rtol * fabs(yy[i]) + av[i]);
 }
 
 /* Lagrange weights at x of the nodes z[0..m-1]. */
@@ -236,27 +239,30 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
     const double scale = (L->cjJ != c0) ? 2.0 / (1.0 + c0 / L->cjJ) : 1.0;
     /* the rate remembered from the last solve speaks for this matrix only while c0 is close */
     if (fabs(c0 / L->cjJ - 1.0) > 0.3 && L->ss < 1.0) L->ss = 1.0;
+    for (int64_t i = 0; i < n; ++i) yp[i] = c0 * y[i] + hsum[i];
     for (int it = 0; it < maxit; ++it) {
-        for (int64_t i = 0; i < n; ++i) yp[i] = c0 * y[i] + hsum[i];
         s->stats[1] += 1;
         if (bc_dfn_residual(&s->m, y, yp, s->mode, s->value, b->res) != 0) return 1;
-        for (int64_t i = 0; i < n; ++i) {
-            if (!isfinite(b->res[i])) return 1;
-            b->res[i] = -b->res[i];
-        }
+        /* the correction is -scale M^-1 F: solved for F, the sign and scale go into the update (a
+         * non-finite F gives a non-finite correction, caught by the norm) */
         if (bdf_lin_solve(L, &b->plan, b->res, b->del) != 0) return 1;
-        if (scale != 1.0)
-            for (int64_t i = 0; i < n; ++i) b->del[i] *= scale;
-        for (int64_t i = 0; i < n; ++i) y[i] += b->del[i];
         s->stats[3] += 1;
         /* weighted max norm: with the RMS norm one algebraic component (a potential, which sets
          * the terminal voltage) may lag by sqrt(n) tolerances; 5x the voltage error of IDA */
-        double dn = 0.0;
+        double dn = 0.0, sum = 0.0;  /* sum: a NaN, which the max skips, propagates through it */
+        const double msc = -scale;
+        double *restrict del = b->del, *restrict yy = y, *restrict ypp = yp;
+        const double *restrict ewt = b->ewt, *restrict hs = hsum;
         for (int64_t i = 0; i < n; ++i) {
-            double q = fabs(b->del[i] * b->ewt[i]);
+            double d = msc * del[i];
+            del[i] = d;
+            yy[i] += d;
+            ypp[i] = c0 * yy[i] + hs[i];  /* y' of the new iterate (the next residual's, or the result) */
+            double q = fabs(d * ewt[i]);
             dn = q > dn ? q : dn;  /* not fmax: a libm call in this loop */
+            sum += q;
         }
-        if (!isfinite(dn)) return 1;
+        if (!isfinite(sum)) return 1;
         if (it == 0) {
             oldnrm = dn;
             if (dn <= 1e-4 * BDF_EPCON) goto converged;
@@ -271,7 +277,6 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
     }
     return 1;
 converged:
-    for (int64_t i = 0; i < n; ++i) yp[i] = c0 * y[i] + hsum[i];
     return 0;
 }
 
