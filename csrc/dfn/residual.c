@@ -158,6 +158,17 @@ int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, i
     return BC_OK;
 }
 
+/* asinh(x): libm's below |x| = 0.5 (log1p-based; log(x + sqrt(x^2 + 1)) cancels there), the
+ * logarithm itself above, where it is within a few ulp and about 3x cheaper than libm's asinh
+ * (which is ~6 % of a 1C discharge, one call per electrode node and residual). */
+static inline double asinh_fast(double x)
+{
+    double ax = fabs(x), r;
+    if (ax < 0.5) return asinh(x);
+    r = ax < 1e150 ? log(ax + sqrt(ax * ax + 1.0)) : log(ax) + 0.69314718055994530942;
+    return x < 0.0 ? -r : r;
+}
+
 /* Anode kinetics at one node: side-reaction current and intercalation residual. */
 typedef struct {
     double jsd, j1, csurf, eta, eta_sd, res;  /* res = eta - eta_BV(J_1) [V] */
@@ -193,7 +204,7 @@ static inline bc_dfn_kin kinetics(const bc_dfn_model *m, int electrode, double c
      * step */
     k.outside = !(prod > 0.0);
     double i0 = k.outside ? 0.0 : kr * (p->alpha == 0.5 ? sqrt(prod) : pow(prod, p->alpha));
-    k.res = k.outside ? NAN : k.eta - asinh(k.j1 / (2.0 * a * i0)) / (p->alpha * m->F_RT);
+    k.res = k.outside ? NAN : k.eta - asinh_fast(k.j1 / (2.0 * a * i0)) / (p->alpha * m->F_RT);
     return k;
 }
 
