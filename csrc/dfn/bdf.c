@@ -270,6 +270,9 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
             double rate = pow(dn / oldnrm, 1.0 / it);
             if (rate > 0.9) return 1;
             L->ss = rate / (1.0 - rate);
+            /* at this rate the test below fails up to the last iteration allowed: give up now (the
+             * caller refreshes the matrix); 1C discharge 226 -> 216 iterations, PETLION's 170 -> 155 */
+            if (!strict && it + 1 < maxit && L->ss * dn * pow(rate, maxit - 1 - it) > BDF_EPCON) return 1;
         }
         /* strict (initialisation): the last correction itself must be small too; a rate measured
          * on the first two corrections of a far start says little */
