@@ -82,6 +82,14 @@ typedef struct bc_dfn_model {
     double gamma_D;         /* 2 R T (1 - t+) / F: diffusional conductivity factor [V] */
     double epsb[3], deff[3], sig[3];  /* eps2^b, D2 eps2^b, sigma eps1^b per region */
     double rs_phi1[3], rs_phi2[3];  /* row scales of the current balances per region [m^3/(A/V)] */
+    /* precomputed for the residual (products and reciprocals, so that its loops do not divide) */
+    double gin_n[BC_DFN_MAXR], gout_n[BC_DFN_MAXR], gin_p[BC_DFN_MAXR], gout_p[BC_DFN_MAXR];  /* f D / dr [1/s] */
+    double gsurf_n, gsurf_p; /* fout of the outer shell / (a_geo F): the surface flux per J_1 */
+    double csg_n, csg_p;     /* dr / (2 a_geo F D): c1s = c_outer - csg J_1 */
+    double hd[3];            /* 0.5 dx / (D2 eps2^b) per region: half-cell diffusion resistance */
+    double inv_dx[3];
+    double inv_cmax_n, inv_cmax_p, inv_af;  /* 1/c1max; 1/(alpha F/RT) [V] */
+    double rsei_a, film_a;   /* R_SEI / a_n, 1 / (kappa_P a_n): J R_film / a_n = J (rsei_a + film_a delta) */
 } bc_dfn_model;
 
 /* Region of x-node m: 0 anode, 1 separator, 2 cathode. */

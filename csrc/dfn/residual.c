@@ -147,6 +147,23 @@ int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, i
     m->ageo_p = 3.0 * p->eps1_p / p->R_p;
     m->F_RT = BC_FARADAY / (BC_RGAS * p->T);
     m->gamma_D = 2.0 * (1.0 - p->t_plus) / m->F_RT;
+    for (int i = 0; i < nr_n; ++i) {
+        m->gin_n[i] = m->fin_n[i] * p->D1_n / m->dr_n;
+        m->gout_n[i] = m->fout_n[i] * p->D1_n / m->dr_n;
+    }
+    for (int i = 0; i < nr_p; ++i) {
+        m->gin_p[i] = m->fin_p[i] * p->D1_p / m->dr_p;
+        m->gout_p[i] = m->fout_p[i] * p->D1_p / m->dr_p;
+    }
+    m->gsurf_n = m->fout_n[nr_n - 1] / (m->ageo_n * BC_FARADAY);
+    m->gsurf_p = m->fout_p[nr_p - 1] / (m->ageo_p * BC_FARADAY);
+    m->csg_n = m->dr_n / (2.0 * m->ageo_n * BC_FARADAY * p->D1_n);
+    m->csg_p = m->dr_p / (2.0 * m->ageo_p * BC_FARADAY * p->D1_p);
+    m->inv_cmax_n = 1.0 / p->cmax_n;
+    m->inv_cmax_p = 1.0 / p->cmax_p;
+    m->inv_af = 1.0 / (p->alpha * m->F_RT);
+    m->rsei_a = p->R_SEI / p->a_n;
+    m->film_a = 1.0 / (p->kappa_P * p->a_n);
     for (int r = 0; r < 3; ++r) {
         double dx = region_dx(m, r), k0 = bc_kappa_e(p->ce0, p->T) * pow(region_eps2(m, r), p->brug);
         m->rs_phi2[r] = dx * dx / k0;
@@ -154,6 +171,8 @@ int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, i
         m->epsb[r] = pow(region_eps2(m, r), p->brug);
         m->deff[r] = p->D2 * m->epsb[r];
         m->sig[r] = r == 1 ? 0.0 : sigma_eff(m, r);
+        m->hd[r] = 0.5 * dx / m->deff[r];
+        m->inv_dx[r] = 1.0 / dx;
     }
     return BC_OK;
 }
@@ -180,23 +199,22 @@ static inline bc_dfn_kin kinetics(const bc_dfn_model *m, int electrode, double c
 {
     const bc_dfn_params *p = &m->p;
     bc_dfn_kin k;
-    double a, cmax, D, dr, kr;
+    double a, cmax, kr;
     if (electrode == 0) {
-        a = p->a_n; cmax = p->cmax_n; D = p->D1_n; dr = m->dr_n; kr = p->k_n;
-        double rfilm = p->R_SEI + delta / p->kappa_P;
-        double drop = J * rfilm / a;
+        a = p->a_n; cmax = p->cmax_n; kr = p->k_n;
+        double drop = J * (m->rsei_a + m->film_a * delta);
         k.eta_sd = phi1 - phi2 - p->U_sref - drop;
         k.jsd = p->i0s > 0.0 ? -p->i0s * a * exp(-0.5 * m->F_RT * k.eta_sd) : 0.0;
         k.j1 = J - k.jsd;
-        k.csurf = cs_last - k.j1 * dr / (2.0 * m->ageo_n * BC_FARADAY * D);
-        k.eta = phi1 - phi2 - bc_ocp_neg(k.csurf / cmax) - drop;
+        k.csurf = cs_last - k.j1 * m->csg_n;
+        k.eta = phi1 - phi2 - bc_ocp_neg(k.csurf * m->inv_cmax_n) - drop;
     } else {
-        a = p->a_p; cmax = p->cmax_p; D = p->D1_p; dr = m->dr_p; kr = p->k_p;
+        a = p->a_p; cmax = p->cmax_p; kr = p->k_p;
         k.eta_sd = 0.0;
         k.jsd = 0.0;
         k.j1 = J;
-        k.csurf = cs_last - k.j1 * dr / (2.0 * m->ageo_p * BC_FARADAY * D);
-        k.eta = phi1 - phi2 - bc_ocp_pos(k.csurf / cmax);
+        k.csurf = cs_last - k.j1 * m->csg_p;
+        k.eta = phi1 - phi2 - bc_ocp_pos(k.csurf * m->inv_cmax_p);
     }
     double prod = ce * k.csurf * (cmax - k.csurf);
     /* 2.17 solved for the overpotential (see the header); a surface beyond empty or full (only a
@@ -204,7 +222,7 @@ static inline bc_dfn_kin kinetics(const bc_dfn_model *m, int electrode, double c
      * step */
     k.outside = !(prod > 0.0);
     double i0 = k.outside ? 0.0 : kr * (p->alpha == 0.5 ? sqrt(prod) : pow(prod, p->alpha));
-    k.res = k.outside ? NAN : k.eta - asinh_fast(k.j1 / (2.0 * a * i0)) / (p->alpha * m->F_RT);
+    k.res = k.outside ? NAN : k.eta - asinh_fast(k.j1 / (2.0 * a * i0)) * m->inv_af;
     return k;
 }
 
@@ -220,36 +238,39 @@ int bc_dfn_residual(const bc_dfn_model *m, const double *y, const double *yp, in
     int bad = 0;
     const bc_dfn_params *p = &m->p;
     const int nx = m->nx;
-    const double *deff = m->deff, *epsb = m->epsb, *sig = m->sig;
+    const double *epsb = m->epsb, *sig = m->sig;
     double I = y[bc_dfn_i_I(m)];
     /* kappa_eff and ln(ce) of the current node, carried to the next face */
-    double k_here = bc_kappa_e(y[bc_dfn_i_ce(m, 0)], p->T) * epsb[0], ln_here = log(y[bc_dfn_i_ce(m, 0)]);
+    /* half-cell ionic resistance 0.5 dx / kappa_eff and ln(ce) of the current node, carried to the
+     * next face (one division per node) */
+    double hk_here = 0.5 * m->dx_n / (bc_kappa_e(y[bc_dfn_i_ce(m, 0)], p->T) * epsb[0]);
+    double ln_here = log(y[bc_dfn_i_ce(m, 0)]);
+    const double a_t = (1.0 - p->t_plus) / BC_FARADAY, c_film = p->M_P / (p->a_n * p->rho_P * BC_FARADAY);
 
     /* Left-face fluxes carried from one node to the next (zero at x = 0). */
     double flux_c_left = 0.0, cur_e_left = 0.0;
     double cur_s_left = 0.0;
     for (int ix = 0; ix < nx; ++ix) {
         int r = bc_dfn_region(m, ix);
-        double dx = region_dx(m, r);
+        const double idx = m->inv_dx[r];
         int64_t ice = bc_dfn_i_ce(m, ix), iphi2 = bc_dfn_i_phi2(m, ix);
         double ce = y[ice], phi2 = y[iphi2];
         if (!(ce > 0.0)) bad = 1;
         double flux_c_right = 0.0, cur_e_right = 0.0;
         if (ix + 1 < nx) {
             int r2 = bc_dfn_region(m, ix + 1);
-            double dx2 = region_dx(m, r2);
             double ce2 = y[bc_dfn_i_ce(m, ix + 1)], phi22 = y[bc_dfn_i_phi2(m, ix + 1)];
-            double resist_c = 0.5 * dx / deff[r] + 0.5 * dx2 / deff[r2];
+            double resist_c = m->hd[r] + m->hd[r2];
             flux_c_right = (ce2 - ce) / resist_c;
-            double k_next = bc_kappa_e(ce2, p->T) * epsb[r2], ln_next = log(ce2);
-            double resist_e = 0.5 * dx / k_here + 0.5 * dx2 / k_next;
+            double hk_next = 0.5 * region_dx(m, r2) / (bc_kappa_e(ce2, p->T) * epsb[r2]), ln_next = log(ce2);
+            double resist_e = hk_here + hk_next;
             cur_e_right = (-(phi22 - phi2) + m->gamma_D * (ln_next - ln_here)) / resist_e;
-            k_here = k_next;
+            hk_here = hk_next;
             ln_here = ln_next;
         }
         double J = (r == 1) ? 0.0 : y[bc_dfn_i_J(m, ix)];
-        res[ice] = region_eps2(m, r) * yp[ice] - (flux_c_right - flux_c_left) / dx - (1.0 - p->t_plus) * J / BC_FARADAY;
-        res[iphi2] = ((cur_e_right - cur_e_left) / dx - J) * m->rs_phi2[r];
+        res[ice] = region_eps2(m, r) * yp[ice] - (flux_c_right - flux_c_left) * idx - a_t * J;
+        res[iphi2] = ((cur_e_right - cur_e_left) * idx - J) * m->rs_phi2[r];
         flux_c_left = flux_c_right;
         cur_e_left = cur_e_right;
 
@@ -259,33 +280,34 @@ int bc_dfn_residual(const bc_dfn_model *m, const double *y, const double *yp, in
         double phi1 = y[iphi1];
         int first = (r == 0) ? (ix == 0) : (ix == m->nn + m->ns);
         int last = (r == 0) ? (ix == m->nn - 1) : (ix == nx - 1);
-        if (first) cur_s_left = (r == 0) ? -sig[0] * (phi1 - 0.0) / (0.5 * dx) : 0.0;
+        if (first) cur_s_left = (r == 0) ? -sig[0] * (phi1 - 0.0) * (2.0 * idx) : 0.0;
         double cur_s_right;
         if (!last)
-            cur_s_right = -sig[r] * (y[bc_dfn_i_phi1(m, ix + 1)] - phi1) / dx;
+            cur_s_right = -sig[r] * (y[bc_dfn_i_phi1(m, ix + 1)] - phi1) * idx;
         else
             cur_s_right = (r == 0) ? 0.0 : I / p->area;
-        res[iphi1] = ((cur_s_right - cur_s_left) / dx + J) * m->rs_phi1[r];
+        res[iphi1] = ((cur_s_right - cur_s_left) * idx + J) * m->rs_phi1[r];
         cur_s_left = cur_s_right;
 
         int nr = (r == 0) ? m->nr_n : m->nr_p;
-        const double *fin = (r == 0) ? m->fin_n : m->fin_p, *fout = (r == 0) ? m->fout_n : m->fout_p;
-        double D = (r == 0) ? p->D1_n : p->D1_p, dr = (r == 0) ? m->dr_n : m->dr_p;
-        double a = (r == 0) ? m->ageo_n : m->ageo_p;
+        const double *gin = (r == 0) ? m->gin_n : m->gin_p, *gout = (r == 0) ? m->gout_n : m->gout_p;
         int64_t ics = bc_dfn_i_cs(m, ix, 0);
         double delta = (r == 0) ? y[bc_dfn_i_delta(m, ix)] : 0.0;
         bc_dfn_kin k = kinetics(m, r == 0 ? 0 : 1, y[ics + nr - 1], ce, phi1, phi2, J, delta);
         res[iJ] = k.res;
         bad |= k.outside;
-        double j1 = k.j1;
-        for (int i = 0; i < nr; ++i) {
-            double in = (i > 0) ? fin[i] * D * (y[ics + i] - y[ics + i - 1]) / dr : 0.0;
-            double out = (i + 1 < nr) ? fout[i] * D * (y[ics + i + 1] - y[ics + i]) / dr : -fout[i] * j1 / (a * BC_FARADAY);
-            res[ics + i] = yp[ics + i] - (out - in);
+        /* shells: each face's difference once; the outer face carries -J_1/(a F) */
+        const double *c = y + ics, *cp = yp + ics;
+        double *rc = res + ics, din = 0.0;
+        for (int i = 0; i + 1 < nr; ++i) {
+            double dout = c[i + 1] - c[i];
+            rc[i] = cp[i] - (gout[i] * dout - gin[i] * din);
+            din = dout;
         }
+        rc[nr - 1] = cp[nr - 1] - (-((r == 0) ? m->gsurf_n : m->gsurf_p) * k.j1 - gin[nr - 1] * din);
         if (r == 0) {
             int64_t id = bc_dfn_i_delta(m, ix);
-            res[id] = yp[id] + p->M_P * k.jsd / (p->a_n * p->rho_P * BC_FARADAY);
+            res[id] = yp[id] + c_film * k.jsd;
         }
     }
     int64_t iI = bc_dfn_i_I(m);
