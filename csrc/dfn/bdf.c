@@ -607,6 +607,14 @@ static int find_root(bc_dfn_sim *s, bc_dfn_bdf *b, double *troot)
         return -1;
     }
     const int m = b->klast + 1 < b->nh ? b->klast + 1 : b->nh;  /* interpolating polynomial of the step */
+    /* V, SOC and I are linear in the state: on the polynomial they are the polynomials through their
+     * node values, so the search interpolates three numbers instead of the state */
+    double nv[BDF_NH], ns[BDF_NH], ni[BDF_NH];
+    for (int j = 0; j < m; ++j) {
+        nv[j] = bc_dfn_voltage(&s->m, b->hist[j]);
+        ns[j] = bc_dfn_soc(&s->m, b->hist[j]);
+        ni[j] = b->hist[j][bc_dfn_i_I(&s->m)];
+    }
     double tlo = b->th[1], thi = b->th[0];
     memcpy(g0, b->g_prev, sizeof g0);
     const double ttol = 1e-10 * (fabs(thi) + (thi - tlo));
@@ -629,9 +637,14 @@ static int find_root(bc_dfn_sim *s, bc_dfn_bdf *b, double *troot)
                 if (!(tm < hi)) tm = hi;
             }
         }
-        interp(b, m, tm, b->ytmp);
-        double gm[BC_DFN_NLIM];
-        bc_dfn_limit_values(s, b->ytmp, gm);
+        double w[BDF_NH], vm = 0.0, sm = 0.0, im = 0.0, gm[BC_DFN_NLIM];
+        lagrange(b->th, m, tm, w);
+        for (int j = 0; j < m; ++j) {
+            vm += w[j] * nv[j];
+            sm += w[j] * ns[j];
+            im += w[j] * ni[j];
+        }
+        bc_dfn_limits_of(s, vm, sm, im, gm);
         int crossed = 0;
         for (int q = 0; q < BC_DFN_NLIM; ++q) crossed |= g0[q] > 0.0 && gm[q] <= 0.0;
         if (crossed) {

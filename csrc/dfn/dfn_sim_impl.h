@@ -45,6 +45,8 @@ struct bc_dfn_sim {
 void bc_dfn_write_row(const bc_dfn_sim *s, double t, const double *y, double *out, double *out_y, int64_t row);
 /* The limit functions g (a limit is crossed when g <= 0) of the state y (driver.c). */
 void bc_dfn_limit_values(const bc_dfn_sim *s, const double *y, double *g);
+/* The same from the state's voltage [V], SOC and current [A] (all three linear in the state). */
+void bc_dfn_limits_of(const bc_dfn_sim *s, double V, double soc, double I, double *g);
 
 /* BDF integrator (bdf.c): work space, and the run with bc_dfn_sim_run's contract. */
 int bc_dfn_bdf_new(const bc_dfn_sim *s, bc_dfn_bdf **out, bc_err *err);

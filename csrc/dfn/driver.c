@@ -60,7 +60,11 @@ static int dfn_jac(double t, double cj, N_Vector yy, N_Vector yp, N_Vector rr, S
 
 void bc_dfn_limit_values(const bc_dfn_sim *s, const double *y, double *g)
 {
-    double V = bc_dfn_voltage(&s->m, y), soc = bc_dfn_soc(&s->m, y), I = y[bc_dfn_i_I(&s->m)];
+    bc_dfn_limits_of(s, bc_dfn_voltage(&s->m, y), bc_dfn_soc(&s->m, y), y[bc_dfn_i_I(&s->m)], g);
+}
+
+void bc_dfn_limits_of(const bc_dfn_sim *s, double V, double soc, double I, double *g)
+{
     const double *L = s->limits;
     g[0] = isnan(L[0]) ? 1.0 : V - L[0];
     g[1] = isnan(L[1]) ? 1.0 : L[1] - V;

@@ -186,19 +186,20 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
         }
 
         /* ---- shells */
-        const double *fin = r == 0 ? m->fin_n : m->fin_p, *fout = r == 0 ? m->fout_n : m->fout_p;
+        const double *gin = r == 0 ? m->gin_n : m->gin_p, *gout = r == 0 ? m->gout_n : m->gout_p;
+        const double gsurf = r == 0 ? m->gsurf_n : m->gsurf_p;
         for (int i = 0; i < nr; ++i) {
             add(csc, val, ics + i, ics + i, cj, &bad);
             if (i > 0) {
-                add(csc, val, ics + i, ics + i, fin[i] * D / dr, &bad);
-                add(csc, val, ics + i, ics + i - 1, -fin[i] * D / dr, &bad);
+                add(csc, val, ics + i, ics + i, gin[i], &bad);
+                add(csc, val, ics + i, ics + i - 1, -gin[i], &bad);
             }
             if (i + 1 < nr) {
-                add(csc, val, ics + i, ics + i + 1, -fout[i] * D / dr, &bad);
-                add(csc, val, ics + i, ics + i, fout[i] * D / dr, &bad);
-            } else {  /* out = -fout j1 / (ageo F), subtracted */
+                add(csc, val, ics + i, ics + i + 1, -gout[i], &bad);
+                add(csc, val, ics + i, ics + i, gout[i], &bad);
+            } else {  /* out = -gsurf j1, subtracted */
                 for (int q = 0; q < NV; ++q)
-                    if (col[q] >= 0 && d_j1[q] != 0.0) add(csc, val, ics + i, col[q], fout[i] * d_j1[q] / (ageo * F), &bad);
+                    if (col[q] >= 0 && d_j1[q] != 0.0) add(csc, val, ics + i, col[q], gsurf * d_j1[q], &bad);
             }
         }
         if (r == 0) {
