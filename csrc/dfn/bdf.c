@@ -16,15 +16,19 @@
  *     y'_{n+1} = sum_j l_j'(x_0) y_{n+1-j}     (l_j: Lagrange basis of the k+1 nodes)
  *     solve F(t_{n+1}, y, c0 y + sum_{j>=1} l_j'(x_0) y_{n+1-j}) = 0 for y,  c0 = l_0'(x_0),
  *     by Newton with the matrix dF/dy + c0 dF/dy' (reused while c0 stays within a factor BDF_DCJ,
- *     with IDA's correction scaling 2 / (1 + c0/c0_J); refreshed when the iteration stalls);
+ *     with IDA's correction scaling 2 / (1 + c0/c0_J); refreshed when the iteration stalls, or
+ *     as soon as the measured rate cannot pass the test by the last allowed iteration);
  *   predictor: the polynomial through t_n .. t_{n-k} extrapolated to t_{n+1};
  *   local error: E = C_k / (1 + C_k) * ||y - y_pred||, C_k the BDF error constants 1/2, 2/9, 3/22,
  *     12/125, 10/137 (Milne's device with equal-step constants), in IDA's weighted RMS norm over
- *     the differential components only (the algebraic ones are functions of them: index 1);
+ *     all components (the first step after a reset, whose Taylor predictor has no derivative for
+ *     the algebraic ones, over the differential components);
  *   step size: doubled when the error allows 2 h (up to 10x at order 1), cut by 0.5..0.9 when it
- *     asks for less, kept otherwise (so the factorisation survives); order: lowered when the order k-1 estimate is
- *     smaller, raised after k+1 steps at order k when the order k-1 estimate is at least twice
- *     the order k one (the solution is smooth enough to pay for the higher order).
+ *     asks for less, kept otherwise (so the factorisation survives); where the error grows from
+ *     step to step the growth is extrapolated (predictive control, Gustafsson 1994); order:
+ *     lowered when the order k-1 estimate is smaller, raised after k+1 steps at order k when the
+ *     order k-1 estimate is at least twice the order k one (the solution is smooth enough to pay
+ *     for the higher order).
  *
  * Linear algebra: the matrix is row- and column-equilibrated before KLU; on the KLU path the
  * particle shells are condensed out first (condense.h: a Thomas solve per particle, KLU on the
@@ -33,7 +37,9 @@
  * Input changes (a new segment value or mode, a restored state): consistent algebraic variables
  * and y' come from one implicit-Euler step of h_ic = BDF_HIC from the previous state (the
  * algebraic components are taken from it, the differential ones kept; (y_ic - y)/h_ic is y'), with
- * continuation of the input in 8, then 64 sub-steps when Newton fails (as the IDA driver).  The
+ * continuation of the input in 8, then 64 sub-steps when Newton fails (as the IDA driver).  A
+ * power input has two roots of P = V I; a state on the one beyond the maximum-power point
+ * (dI/dP < 0) is rejected and the solve restarted from the current the old voltage gives.  The
  * first step uses the Taylor predictor y + h y' (error constant 1/2) and order 1.  An error test
  * or Newton iteration that keeps failing as h shrinks re-solves the algebraic variables the same
  * way and restarts the history.
