@@ -10,7 +10,7 @@
 
 void bc_dfn_cplan_free(bc_dfn_cplan *p)
 {
-    void *arr[] = { p->red, p->rinv, p->p0, p->pn, p->grp, p->pshell, p->colptr, p->rowval, p->qmap, p->qlo, p->qdi, p->qup, p->ncol, p->colr,
+    void *arr[] = { p->red, p->rinv, p->p0, p->pn, p->grp, p->colptr, p->rowval, p->qmap, p->qlo, p->qdi, p->qup, p->ncol, p->colr,
                     p->prent_ptr, p->prent_shell, p->prent_slot, p->prent_q, p->rpent_ptr, p->rpent_row,
                     p->rpent_shell, p->rpent_q, p->rpent_fill };
     for (size_t k = 0; k < sizeof arr / sizeof arr[0]; ++k) free(arr[k]);
@@ -22,7 +22,6 @@ void bc_dfn_cnum_free(bc_dfn_cnum *num)
     free(num->tl);
     free(num->td);
     free(num->tu);
-    free(num->z);
     free(num->cv);
     free(num->rpval);
     free(num->val);
@@ -37,12 +36,11 @@ int bc_dfn_cnum_alloc(const bc_dfn_cplan *p, bc_dfn_cnum *num)
     num->tl = (double *)calloc(n, sizeof(double));
     num->td = (double *)calloc(n, sizeof(double));
     num->tu = (double *)calloc(n, sizeof(double));
-    num->z = (double *)calloc(n, sizeof(double));
     num->cv = (double *)calloc((size_t)(p->npart > 0 ? p->npart : 1) * (size_t)p->maxc, sizeof(double));
     num->rpval = (double *)calloc((size_t)(p->rpent_ptr[p->npart] > 0 ? p->rpent_ptr[p->npart] : 1), sizeof(double));
     num->val = (double *)calloc((size_t)(p->nnz > 0 ? p->nnz : 1), sizeof(double));
     num->w = (double *)calloc(n, sizeof(double));
-    if (!num->tl || !num->td || !num->tu || !num->z || !num->cv || !num->rpval || !num->val || !num->w) {
+    if (!num->tl || !num->td || !num->tu || !num->cv || !num->rpval || !num->val || !num->w) {
         bc_dfn_cnum_free(num);
         return -1;
     }
@@ -95,11 +93,9 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
     prcount = (int64_t *)calloc((size_t)p->npart + 1, sizeof(int64_t));
     rpcount = (int64_t *)calloc((size_t)p->npart + 1, sizeof(int64_t));
     p->grp = (int *)malloc(((size_t)p->npart + 1) * sizeof(int));
-    p->pshell = (int64_t *)malloc((size_t)(p->npart > 0 ? p->npart : 1) * sizeof(int64_t));
     if (!p->red || !part || !p->p0 || !p->pn || !p->qmap || !p->qlo || !p->qdi || !p->qup || !p->ncol || !p->colr ||
-        !p->prent_ptr || !p->rpent_ptr || !prcount || !rpcount || !p->grp || !p->pshell)
+        !p->prent_ptr || !p->rpent_ptr || !prcount || !rpcount || !p->grp)
         goto nomem;
-    for (int pk = 0; pk < p->npart; ++pk) p->pshell[pk] = -1;
     for (int64_t i = 0; i < n; ++i) {
         part[i] = -1;
         p->qlo[i] = p->qdi[i] = p->qup[i] = -1;
@@ -139,8 +135,8 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
                 else p->qup[r] = q;
             } else if (part[r] >= 0) {
                 int pk = (int)part[r], slot = -1;
-                if (p->pshell[pk] < 0) p->pshell[pk] = r;
-                else if (p->pshell[pk] != r) { ok = 0; break; }  /* A_PR in two rows: not rank one */
+                /* A_PR only in the outer shell's row (the surface flux) */
+                if (r != p->p0[pk] + p->pn[pk] - 1) { ok = 0; break; }
                 for (int s2 = 0; s2 < p->ncol[pk]; ++s2)
                     if (p->colr[pk * CMAXC + s2] == p->red[j]) slot = s2;
                 if (slot < 0) {
@@ -149,6 +145,8 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
                 }
                 prcount[pk + 1] += 1;
             } else {
+                /* A_RP only in the outer shell's column (the surface concentration) */
+                if (j != p->p0[part[j]] + p->pn[part[j]] - 1) { ok = 0; break; }
                 rpcount[part[j] + 1] += 1;
             }
         }
@@ -243,16 +241,6 @@ nomem:
     return bc_fail(err, BC_ENOMEM, "cannot allocate the condensation plan");
 }
 
-/* Thomas solve in place on the shells of particle k (factors in num). */
-static inline void thomas(const bc_dfn_cplan *p, const bc_dfn_cnum *num, int k, double *x)
-{
-    const int64_t a = p->p0[k];
-    const int nk = p->pn[k];
-    x[0] *= num->td[a];
-    for (int i = 1; i < nk; ++i) x[i] = (x[i] - num->tl[a + i] * x[i - 1]) * num->td[a + i];
-    for (int i = nk - 2; i >= 0; --i) x[i] -= num->tu[a + i] * x[i + 1];
-}
-
 int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
 {
     const int C = p->maxc;
@@ -279,19 +267,17 @@ int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
             }
             num->tu[g] = up * num->td[g];
         }
-        /* A_PP^-1 A_PR = z c^T: z = A_PP^-1 e_s*, c the A_PR row by column slot */
-        double *z = num->z + a, *cv = num->cv + (int64_t)k * C;
-        memset(z, 0, (size_t)nk * sizeof(double));
+        /* A_PR = e_N c^T (N the outer shell): c by column slot; its Schur fill needs only
+         * (A_PP^-1 e_N)_N, which is the last inverse pivot td_N */
+        double *cv = num->cv + (int64_t)k * C;
         memset(cv, 0, (size_t)C * sizeof(double));
-        if (p->pshell[k] < 0) continue;  /* no coupling to R: z = 0 */
-        z[p->pshell[k] - a] = 1.0;
-        thomas(p, num, k, z);
         for (int64_t e = p->prent_ptr[k]; e < p->prent_ptr[k + 1]; ++e) cv[p->prent_slot[e]] += fv[p->prent_q[e]];
-        /* Schur fill: S[r, c_m] -= A_RP[r, i] z_i c_m */
+        const double zN = num->td[a + nk - 1];
+        /* Schur fill: S[r, c_m] -= A_RP[r, N] zN c_m */
         for (int64_t e = p->rpent_ptr[k]; e < p->rpent_ptr[k + 1]; ++e) {
             double v = fv[p->rpent_q[e]];
             num->rpval[e] = v;
-            const double vz = v * z[p->rpent_shell[e] - a];
+            const double vz = v * zN;
             for (int s2 = 0; s2 < p->ncol[k]; ++s2) num->val[p->rpent_fill[e * C + s2]] -= vz * cv[s2];
         }
     }
@@ -301,11 +287,11 @@ int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
 void bc_dfn_condense_rhs(const bc_dfn_cplan *p, bc_dfn_cnum *num, const double *b, double *bR)
 {
     const int64_t *rinv = p->rinv;
-    const double *tl = num->tl, *td = num->td, *tu = num->tu;
+    const double *tl = num->tl, *td = num->td;
     double *w = num->w;
     for (int64_t k = 0; k < p->nr; ++k) bR[k] = b[rinv[k]];
-    /* w = A_PP^-1 b_P: the Thomas sweeps of a run of equal particles advance shell by shell over
-     * all of them, so that the particles' dependency chains overlap */
+    /* the forward sweep of A_PP^-1 b_P, shell by shell over all particles of a run at once (so
+     * that the particles' dependency chains overlap); its last entry is already final */
     for (int g = 0; g < p->ngrp; ++g) {
         const int k0 = p->grp[g], k1 = p->grp[g + 1], nk = p->pn[k0];
         const int64_t *p0 = p->p0;
@@ -314,11 +300,6 @@ void bc_dfn_condense_rhs(const bc_dfn_cplan *p, bc_dfn_cnum *num, const double *
             for (int k = k0; k < k1; ++k) {
                 const int64_t q = p0[k] + i;
                 w[q] = (b[q] - tl[q] * w[q - 1]) * td[q];
-            }
-        for (int i = nk - 2; i >= 0; --i)
-            for (int k = k0; k < k1; ++k) {
-                const int64_t q = p0[k] + i;
-                w[q] -= tu[q] * w[q + 1];
             }
     }
     for (int k = 0; k < p->npart; ++k)
@@ -329,16 +310,25 @@ void bc_dfn_condense_rhs(const bc_dfn_cplan *p, bc_dfn_cnum *num, const double *
 void bc_dfn_expand(const bc_dfn_cplan *p, const bc_dfn_cnum *num, const double *xR, double *x)
 {
     const int C = p->maxc;
-    const int64_t *rinv = p->rinv;
+    const int64_t *rinv = p->rinv, *p0 = p->p0;
+    const double *tu = num->tu, *td = num->td, *w = num->w;
     for (int64_t k = 0; k < p->nr; ++k) x[rinv[k]] = xR[k];
+    /* x_P = A_PP^-1 (b_P - e_N c^T x_R): the forward sweep of e_N s changes only the last entry,
+     * by -s td_N; then the back sweep, interleaved over the particles as the forward one */
     for (int k = 0; k < p->npart; ++k) {
-        const int64_t a = p->p0[k];
         const int64_t *cols = p->colr + (int64_t)k * C;
         const double *cv = num->cv + (int64_t)k * C;
         double s = 0.0;  /* c^T x_R */
         for (int s2 = 0; s2 < p->ncol[k]; ++s2) s += cv[s2] * xR[cols[s2]];
-        const double *z = num->z + a, *w = num->w + a;
-        double *xo = x + a;
-        for (int i = 0; i < p->pn[k]; ++i) xo[i] = w[i] - z[i] * s;
+        const int64_t qN = p0[k] + p->pn[k] - 1;
+        x[qN] = w[qN] - s * td[qN];
+    }
+    for (int g = 0; g < p->ngrp; ++g) {
+        const int k0 = p->grp[g], k1 = p->grp[g + 1], nk = p->pn[k0];
+        for (int i = nk - 2; i >= 0; --i)
+            for (int k = k0; k < k1; ++k) {
+                const int64_t q = p0[k] + i;
+                x[q] = w[q] - tu[q] * x[q + 1];
+            }
     }
 }

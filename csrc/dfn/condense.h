@@ -11,12 +11,14 @@
  *                                   dP = A_PP^-1 (b_P - A_PR dR)  per particle,
  *
  * with one Thomas solve per particle and KLU only on the R block (its pattern, plus the Schur
- * fill, fixed at set-up).  A_PR has one row per particle (the outer shell s*), so
- * A_PP^-1 A_PR = z c^T is of rank one: z = A_PP^-1 e_s*, c the outer shell's R coefficients.  The
- * Thomas sweeps of the right-hand side run over all particles of equal size at once (the sweep
- * of one particle is a chain of dependent operations; interleaved, the chains overlap).  The
- * structure is checked on the actual pattern when the plan is built; where it does not hold the
- * caller keeps the full matrix.
+ * fill, fixed at set-up).  A_PR lives in the outer shell's row only (the surface flux: A_PR =
+ * e_N c^T) and A_RP in its column only (the surface concentration), so the reduced right-hand side
+ * needs only the last entry of A_PP^-1 b_P, which the forward Thomas sweep already gives; the
+ * back sweep runs once, in the expansion, on b_P - e_N (c^T dR), whose forward sweep differs from
+ * that of b_P in the last entry only.  The Schur fill needs (A_PP^-1 e_N)_N = 1 / the last pivot.
+ * The sweeps run over all particles of equal size at once (the sweep of one particle is a chain
+ * of dependent operations; interleaved, the chains overlap).  The structure is checked on the
+ * actual pattern when the plan is built; where it does not hold the caller keeps the full matrix.
  */
 #ifndef BC_DFN_CONDENSE_H
 #define BC_DFN_CONDENSE_H
@@ -40,7 +42,6 @@ typedef struct bc_dfn_cplan {
     int maxn;                      /* largest pn */
     int ngrp;                      /* runs of consecutive particles with equal pn */
     int *grp;                      /* particles grp[g] .. grp[g+1]-1 form run g (ngrp + 1 entries) */
-    int64_t *pshell;               /* per particle: the shell (full index) of its A_PR row */
     /* reduced CSC pattern */
     sunindextype *colptr, *rowval;
     int64_t nnz;
@@ -60,10 +61,9 @@ typedef struct bc_dfn_cplan {
     int64_t *rpent_row, *rpent_shell, *rpent_q, *rpent_fill;  /* fill: [e * maxc + m] */
 } bc_dfn_cplan;
 
-/* The numeric part of one matrix: Thomas factors, A_PP^-1 A_PR = z c^T, A_RP values, reduced values. */
+/* The numeric part of one matrix: Thomas factors, the A_PR rows, A_RP values, reduced values. */
 typedef struct bc_dfn_cnum {
     double *tl, *td, *tu;          /* per full shell index: Thomas sub, inverse pivot, modified super */
-    double *z;                     /* per full shell index: A_PP^-1 e_s* of its particle */
     double *cv;                    /* per particle: maxc slots, the A_PR row (colr order) */
     double *rpval;                 /* A_RP values per entry */
     double *val;                   /* reduced CSC values (before equilibration) */
@@ -82,7 +82,7 @@ void bc_dfn_cnum_free(bc_dfn_cnum *num);
 int bc_dfn_condense(const bc_dfn_cplan *plan, const double *fullval, bc_dfn_cnum *num);
 
 /* Right-hand side of the reduced system from the full b (length n): writes bR (length nr) and
- * keeps the particle solutions A_PP^-1 b_P in num->w. */
+ * keeps the forward Thomas sweep of b_P in num->w for bc_dfn_expand. */
 void bc_dfn_condense_rhs(const bc_dfn_cplan *plan, bc_dfn_cnum *num, const double *b, double *bR);
 
 /* Full solution x (length n) from the reduced solution xR (length nr). */
