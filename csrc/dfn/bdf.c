@@ -44,6 +44,7 @@
  * or Newton iteration that keeps failing as h shrinks re-solves the algebraic variables the same
  * way and restarts the history.
  */
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -136,26 +137,39 @@ int bc_dfn_bdf_new(const bc_dfn_sim *s, bc_dfn_bdf **out, bc_err *err)
 
 /* ---------------------------------------------------------------- small helpers */
 
-/* Weighted RMS norm of v over the components where mask is 1 (count of them). */
+/* Weighted RMS norm of v over the components where mask is 1 (count of them).  Four partial
+ * sums: one running sum is a chain of dependent additions (4 cycles each, ~1 us per norm). */
 static double wrms(const double *v, const double *w, const double *mask, int64_t n, int64_t count)
 {
-    double s = 0.0;
-    for (int64_t i = 0; i < n; ++i) {
+    double s[4] = { 0.0, 0.0, 0.0, 0.0 };
+    int64_t i = 0;
+    for (; i + 4 <= n; i += 4)
+        for (int l = 0; l < 4; ++l) {
+            double q = v[i + l] * w[i + l] * mask[i + l];
+            s[l] += q * q;
+        }
+    for (; i < n; ++i) {
         double q = v[i] * w[i] * mask[i];
-        s += q * q;
+        s[0] += q * q;
     }
-    return sqrt(s / (double)(count > 0 ? count : 1));
+    return sqrt(((s[0] + s[1]) + (s[2] + s[3])) / (double)(count > 0 ? count : 1));
 }
 
 static double wrms_diff2(const double *a, const double *c, const double *w, const double *mask, int64_t n,
                          int64_t count)
 {
-    double s = 0.0;
-    for (int64_t i = 0; i < n; ++i) {
+    double s[4] = { 0.0, 0.0, 0.0, 0.0 };
+    int64_t i = 0;
+    for (; i + 4 <= n; i += 4)
+        for (int l = 0; l < 4; ++l) {
+            double q = (a[i + l] - c[i + l]) * w[i + l] * mask[i + l];
+            s[l] += q * q;
+        }
+    for (; i < n; ++i) {
         double q = (a[i] - c[i]) * w[i] * mask[i];
-        s += q * q;
+        s[0] += q * q;
     }
-    return sqrt(s / (double)(count > 0 ? count : 1));
+    return sqrt(((s[0] + s[1]) + (s[2] + s[3])) / (double)(count > 0 ? count : 1));
 }
 
 static void set_ewt(const bc_dfn_sim *s, bc_dfn_bdf *b, const double *y)
@@ -257,7 +271,8 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
         s->stats[3] += 1;
         /* weighted max norm: with the RMS norm one algebraic component (a potential, which sets
          * the terminal voltage) may lag by sqrt(n) tolerances; 5x the voltage error of IDA */
-        double dn = 0.0, sum = 0.0;  /* sum: a NaN, which the max skips, propagates through it */
+        double dn = 0.0;
+        int finite = 1;  /* a NaN, which the max skips, fails the comparison */
         const double msc = -scale;
         double *restrict del = b->del, *restrict yy = y, *restrict ypp = yp;
         const double *restrict ewt = b->ewt, *restrict hs = hsum;
@@ -268,9 +283,9 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
             ypp[i] = c0 * yy[i] + hs[i];  /* y' of the new iterate (the next residual's, or the result) */
             double q = fabs(d * ewt[i]);
             dn = q > dn ? q : dn;  /* not fmax: a libm call in this loop */
-            sum += q;
+            finite &= q <= DBL_MAX;
         }
-        if (!isfinite(sum)) return 1;
+        if (!finite) return 1;
         if (it == 0) {
             oldnrm = dn;
             if (dn <= 1e-4 * BDF_EPCON) goto converged;

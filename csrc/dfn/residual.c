@@ -437,11 +437,15 @@ void bc_dfn_bandwidths(const bc_dfn_model *m, int64_t *mu, int64_t *ml)
 
 double bc_dfn_soc(const bc_dfn_model *m, const double *y)
 {
-    double s = 0.0;
+    /* shell by shell over the nodes first: independent sums (one running sum over all shells is
+     * a chain of dependent additions, the cost of this function) */
+    double col[BC_DFN_MAXR] = { 0.0 };
     for (int ix = 0; ix < m->nn; ++ix) {
-        int64_t ics = bc_dfn_i_cs(m, ix, 0);
-        for (int i = 0; i < m->nr_n; ++i) s += m->w_n[i] * y[ics + i];
+        const double *c = y + bc_dfn_i_cs(m, ix, 0);
+        for (int i = 0; i < m->nr_n; ++i) col[i] += c[i];
     }
+    double s = 0.0;
+    for (int i = 0; i < m->nr_n; ++i) s += m->w_n[i] * col[i];
     double theta = s / (m->nn * m->p.cmax_n);
     return (theta - m->p.theta_n0) / (m->p.theta_n100 - m->p.theta_n0);
 }
