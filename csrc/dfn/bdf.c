@@ -314,7 +314,7 @@ converged:
  * where more power draws more current, dI/dP > 0 (the other lies below about half the open-circuit
  * voltage, or at V < 0 with the current against the power's sign).  dy/dP solves M dy/dP = e_I
  * (the input row is V I - P), with M the iteration matrix at b->y.  0 the cell's root, 2 the other,
- * 1 matrix failure (recoverable), -1 solver error.
+ * 1 matrix or solve failure (recoverable), -1 solver error.
  */
 static int power_branch(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0)
 {
@@ -323,7 +323,7 @@ static int power_branch(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0)
     if (st != 0) return st < 0 ? -1 : 1;
     memset(b->res, 0, (size_t)n * sizeof(double));
     b->res[iI] = 1.0;
-    if (bdf_lin_solve(L, &b->plan, b->res, b->del) != 0) return -1;
+    if (bdf_lin_solve(L, &b->plan, b->res, b->del) != 0) return 1;  /* as in newton: recoverable */
     return b->del[iI] > 0.0 ? 0 : 2;
 }
 
@@ -430,6 +430,7 @@ static int reset(bc_dfn_sim *s, bc_dfn_bdf *b, double tnext, bc_err *err)
         for (int k = 1; k <= nsub && st == 0; ++k) {
             s->value = from + (target - from) * (double)k / nsub;
             st = ic_solve(s, b);
+            if (st == 2) st = 1;  /* the other power root: try the finer continuation */
         }
         s->value = target;
     }
@@ -603,7 +604,7 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
             double rp = r * (h / b->h_last) * pow(b->e_last / Ek, 1.0 / (k + 1));
             if (rp < r) r = rp;
         }
-        b->e_last = Ek;
+        b->e_last = taylor ? 0.0 : Ek;  /* the Taylor step's estimate is over another set of components */
         b->h_last = h;
         b->k_elast = k;
         if (r >= 2.0) hnew = fmin(r, grow) * h;
