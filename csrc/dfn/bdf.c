@@ -274,11 +274,11 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
         double dn = 0.0;
         int finite = 1;  /* a NaN, which the max skips, fails the comparison */
         const double msc = -scale;
-        double *restrict del = b->del, *restrict yy = y, *restrict ypp = yp;
+        const double *restrict del = b->del;
+        double *restrict yy = y, *restrict ypp = yp;
         const double *restrict ewt = b->ewt, *restrict hs = hsum;
         for (int64_t i = 0; i < n; ++i) {
-            double d = msc * del[i];
-            del[i] = d;
+            double d = msc * del[i];  /* not stored back: only the update and its norm use it */
             yy[i] += d;
             ypp[i] = c0 * yy[i] + hs[i];  /* y' of the new iterate (the next residual's, or the result) */
             double q = fabs(d * ewt[i]);
