@@ -137,24 +137,9 @@ int bc_dfn_bdf_new(const bc_dfn_sim *s, bc_dfn_bdf **out, bc_err *err)
 
 /* ---------------------------------------------------------------- small helpers */
 
-/* Weighted RMS norm of v over the components where mask is 1 (count of them).  Four partial
- * sums: one running sum is a chain of dependent additions (4 cycles each, ~1 us per norm). */
-static double wrms(const double *v, const double *w, const double *mask, int64_t n, int64_t count)
-{
-    double s[4] = { 0.0, 0.0, 0.0, 0.0 };
-    int64_t i = 0;
-    for (; i + 4 <= n; i += 4)
-        for (int l = 0; l < 4; ++l) {
-            double q = v[i + l] * w[i + l] * mask[i + l];
-            s[l] += q * q;
-        }
-    for (; i < n; ++i) {
-        double q = v[i] * w[i] * mask[i];
-        s[0] += q * q;
-    }
-    return sqrt(((s[0] + s[1]) + (s[2] + s[3])) / (double)(count > 0 ? count : 1));
-}
-
+/* Weighted RMS norm of a - c (c NULL: of a) over the components where mask is 1 (count of them).
+ * Four partial sums: one running sum is a chain of dependent additions (4 cycles each, ~1 us per
+ * norm). */
 static double wrms_diff2(const double *a, const double *c, const double *w, const double *mask, int64_t n,
                          int64_t count)
 {
@@ -162,11 +147,11 @@ static double wrms_diff2(const double *a, const double *c, const double *w, cons
     int64_t i = 0;
     for (; i + 4 <= n; i += 4)
         for (int l = 0; l < 4; ++l) {
-            double q = (a[i + l] - c[i + l]) * w[i + l] * mask[i + l];
+            double q = (a[i + l] - (c ? c[i + l] : 0.0)) * w[i + l] * mask[i + l];
             s[l] += q * q;
         }
     for (; i < n; ++i) {
-        double q = (a[i] - c[i]) * w[i] * mask[i];
+        double q = (a[i] - (c ? c[i] : 0.0)) * w[i] * mask[i];
         s[0] += q * q;
     }
     return sqrt(((s[0] + s[1]) + (s[2] + s[3])) / (double)(count > 0 ? count : 1));
@@ -448,7 +433,7 @@ static int reset(bc_dfn_sim *s, bc_dfn_bdf *b, double tnext, bc_err *err)
      * the old one anyway, so this costs few extra matrices */
     b->lin[0].cjJ = 0.0;
     b->nsetup = 0;
-    double ypn = wrms(b->yp0, b->ewt, b->mask, b->n, b->ndiff);
+    double ypn = wrms_diff2(b->yp0, NULL, b->ewt, b->mask, b->n, b->ndiff);
     double span = tnext - s->t;
     double h0 = ypn > 0.0 ? BDF_H0FAC / ypn : span;
     b->h = fmax(fmin(h0, span), 1e-9 * fmax(1.0, span));

@@ -101,14 +101,12 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
         p->qlo[i] = p->qdi[i] = p->qup[i] = -1;
     }
     int k = 0;
-    p->maxn = 0;
     for (int ix = 0; ix < m->nx; ++ix) {
         int r = bc_dfn_region(m, ix);
         if (r == 1) continue;
         int nrk = r == 0 ? m->nr_n : m->nr_p;
         p->p0[k] = bc_dfn_i_cs(m, ix, 0);
         p->pn[k] = nrk;
-        if (nrk > p->maxn) p->maxn = nrk;
         for (int i = 0; i < nrk; ++i) part[p->p0[k] + i] = k;
         ++k;
     }

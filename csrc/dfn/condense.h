@@ -39,7 +39,6 @@ typedef struct bc_dfn_cplan {
     int npart;
     int64_t *p0;                   /* first shell (full index) of particle k */
     int *pn;                       /* shells of particle k */
-    int maxn;                      /* largest pn */
     int ngrp;                      /* runs of consecutive particles with equal pn */
     int *grp;                      /* particles grp[g] .. grp[g+1]-1 form run g (ngrp + 1 entries) */
     /* reduced CSC pattern */

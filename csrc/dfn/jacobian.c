@@ -83,11 +83,10 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
             int jx = ix + side;
             if (jx < 0 || jx >= nx) continue;
             int r2 = bc_dfn_region(m, jx);
-            double dx2 = region_dx(m, r2);
             int64_t jce = bc_dfn_i_ce(m, jx), jphi2 = bc_dfn_i_phi2(m, jx);
             /* concentration flux of this face, seen from node ix: +(c2 - ce)/rc on the right,
                -(ce - c2)/rc on the left: both give d res/d ce = +1/(rc dx), d/d c2 = -1/(rc dx) */
-            double rc = 0.5 * dx / m->deff[r] + 0.5 * dx2 / m->deff[r2];
+            double rc = m->hd[r] + m->hd[r2];
             add(csc, val, ice, ice, 1.0 / (rc * dx), &bad);
             add(csc, val, ice, jce, -1.0 / (rc * dx), &bad);
             /* ionic current of the face, oriented from the lower to the higher index */
@@ -139,25 +138,24 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
         /* ---- kinetics: derivatives with respect to (cN, ce, phi1, phi2, J, delta) */
         int nr = r == 0 ? m->nr_n : m->nr_p;
         int64_t ics = bc_dfn_i_cs(m, ix, 0), icN = ics + nr - 1;
-        double a = r == 0 ? p->a_n : p->a_p, ageo = r == 0 ? m->ageo_n : m->ageo_p;
-        double cmax = r == 0 ? p->cmax_n : p->cmax_p, D = r == 0 ? p->D1_n : p->D1_p;
-        double dr = r == 0 ? m->dr_n : m->dr_p, kr = r == 0 ? p->k_n : p->k_p;
+        double a = r == 0 ? p->a_n : p->a_p, cmax = r == 0 ? p->cmax_n : p->cmax_p;
+        double kr = r == 0 ? p->k_n : p->k_p;
         double J = y[iJ], phi1 = y[iphi1], phi2 = y[iphi2];
         enum { VN = 0, VCE, VP1, VP2, VJ, VD, NV };
         int64_t col[NV] = { icN, ice, iphi1, iphi2, iJ, r == 0 ? bc_dfn_i_delta(m, ix) : -1 };
         double d_drop[NV] = { 0 }, d_jsd[NV] = { 0 }, d_j1[NV] = { 0 }, d_cs[NV] = { 0 }, d_eta[NV] = { 0 };
         double drop = 0.0, jsd = 0.0;
         if (r == 0) {
-            double delta = y[col[VD]], rf = p->R_SEI + delta / p->kappa_P;
-            drop = J * rf / a;
-            d_drop[VJ] = rf / a;
-            d_drop[VD] = J / (a * p->kappa_P);
+            double delta = y[col[VD]], rfa = m->rsei_a + m->film_a * delta;  /* R_film / a_n */
+            drop = J * rfa;
+            d_drop[VJ] = rfa;
+            d_drop[VD] = J * m->film_a;
             double eta_sd = phi1 - phi2 - p->U_sref - drop;
             jsd = p->i0s > 0.0 ? -p->i0s * a * exp(-0.5 * f * eta_sd) : 0.0;
             double d_etasd[NV] = { 0, 0, 1.0, -1.0, -d_drop[VJ], -d_drop[VD] };
             for (int q = 0; q < NV; ++q) d_jsd[q] = jsd * (-0.5 * f) * d_etasd[q];
         }
-        double j1 = J - jsd, g = dr / (2.0 * ageo * F * D);
+        double j1 = J - jsd, g = r == 0 ? m->csg_n : m->csg_p;
         double csurf = y[icN] - j1 * g;
         for (int q = 0; q < NV; ++q) {
             d_j1[q] = (q == VJ ? 1.0 : 0.0) - d_jsd[q];
