@@ -10,9 +10,9 @@
 
 void bc_dfn_cplan_free(bc_dfn_cplan *p)
 {
-    void *arr[] = { p->red, p->rinv, p->p0, p->pn, p->grp, p->colptr, p->rowval, p->qmap, p->qlo, p->qdi, p->qup, p->ncol, p->colr,
-                    p->prent_ptr, p->prent_shell, p->prent_slot, p->prent_q, p->rpent_ptr, p->rpent_row,
-                    p->rpent_shell, p->rpent_q, p->rpent_fill };
+    void *arr[] = { p->red, p->rinv, p->p0, p->pn, p->grp, p->colptr, p->rowval, p->qmap, p->rr_full, p->rr_red,
+                    p->qlo, p->qdi, p->qup, p->ncol, p->colr, p->prent_ptr, p->prent_shell, p->prent_slot,
+                    p->prent_q, p->rpent_ptr, p->rpent_row, p->rpent_shell, p->rpent_q, p->rpent_fill };
     for (size_t k = 0; k < sizeof arr / sizeof arr[0]; ++k) free(arr[k]);
     memset(p, 0, sizeof *p);
 }
@@ -221,6 +221,15 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
             int64_t r = csc->rowval[q];
             if (part[r] < 0 && part[j] < 0) p->qmap[q] = rpos(p, p->red[r], p->red[j]);
         }
+    p->nrr = nrr;
+    p->rr_full = (int64_t *)malloc((size_t)(nrr ? nrr : 1) * sizeof(int64_t));
+    p->rr_red = (int64_t *)malloc((size_t)(nrr ? nrr : 1) * sizeof(int64_t));
+    if (!p->rr_full || !p->rr_red) goto nomem;
+    for (int64_t q = 0, e = 0; q < nnz; ++q)
+        if (p->qmap[q] >= 0) {
+            p->rr_full[e] = q;
+            p->rr_red[e++] = p->qmap[q];
+        }
     for (int pk = 0; pk < p->npart; ++pk)
         for (int64_t e = p->rpent_ptr[pk]; e < p->rpent_ptr[pk + 1]; ++e)
             for (int s2 = 0; s2 < p->ncol[pk]; ++s2)
@@ -243,28 +252,36 @@ int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
 {
     const int C = p->maxc;
     memset(num->val, 0, (size_t)p->nnz * sizeof(double));
-    for (int64_t q = 0; q < p->nnz_full; ++q)
-        if (p->qmap[q] >= 0) num->val[p->qmap[q]] += fv[q];
-    for (int k = 0; k < p->npart; ++k) {
-        const int64_t a = p->p0[k];
-        const int nk = p->pn[k];
-        /* factor the tridiagonal block: td = 1 / pivot, tu = modified super-diagonal */
-        double piv = fv[p->qdi[a]];
-        if (piv == 0.0) return 1;
-        num->td[a] = 1.0 / piv;
-        num->tl[a] = 0.0;
-        for (int i = 0; i < nk; ++i) {
-            int64_t g = a + i;
-            double up = (i + 1 < nk && p->qup[g] >= 0) ? fv[p->qup[g]] : 0.0;
-            if (i > 0) {
-                double lo = p->qlo[g] >= 0 ? fv[p->qlo[g]] : 0.0;
-                piv = fv[p->qdi[g]] - lo * num->tu[g - 1];
-                if (piv == 0.0) return 1;
-                num->tl[g] = lo;
-                num->td[g] = 1.0 / piv;
-            }
-            num->tu[g] = up * num->td[g];
+    for (int64_t e = 0; e < p->nrr; ++e) num->val[p->rr_red[e]] += fv[p->rr_full[e]];
+    /* factor the tridiagonal blocks (td = 1 / pivot, tu = modified super-diagonal), shell by shell
+     * over all particles of a run at once: each particle's pivots are a chain of dependent
+     * divisions, interleaved the chains overlap */
+    const int64_t *p0 = p->p0, *qlo = p->qlo, *qdi = p->qdi, *qup = p->qup;
+    double *tl = num->tl, *td = num->td, *tu = num->tu;
+    for (int g = 0; g < p->ngrp; ++g) {
+        const int k0 = p->grp[g], k1 = p->grp[g + 1], nk = p->pn[k0];
+        for (int k = k0; k < k1; ++k) {
+            const int64_t a = p0[k];
+            const double piv = fv[qdi[a]];
+            if (piv == 0.0) return 1;
+            td[a] = 1.0 / piv;
+            tl[a] = 0.0;
         }
+        for (int i = 1; i < nk; ++i)
+            for (int k = k0; k < k1; ++k) {
+                const int64_t q = p0[k] + i;
+                tu[q - 1] = (qup[q - 1] >= 0 ? fv[qup[q - 1]] : 0.0) * td[q - 1];
+                const double lo = qlo[q] >= 0 ? fv[qlo[q]] : 0.0;
+                const double piv = fv[qdi[q]] - lo * tu[q - 1];
+                if (piv == 0.0) return 1;
+                tl[q] = lo;
+                td[q] = 1.0 / piv;
+            }
+        for (int k = k0; k < k1; ++k) tu[p0[k] + nk - 1] = 0.0;
+    }
+    for (int k = 0; k < p->npart; ++k) {
+        const int64_t a = p0[k];
+        const int nk = p->pn[k];
         /* A_PR = e_N c^T (N the outer shell): c by column slot; its Schur fill needs only
          * (A_PP^-1 e_N)_N, which is the last inverse pivot td_N */
         double *cv = num->cv + (int64_t)k * C;
