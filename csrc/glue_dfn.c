@@ -435,11 +435,49 @@ static PyObject *py_step(PyObject *module, PyObject *args)
     return Py_BuildValue("(dddddd)di", r[0], r[1], r[2], r[3], r[4], r[5], d0, term);
 }
 
+/* dfn_mass(params, mesh) -> dF/dy' as the vector of its diagonal (the BDF's refactorisation uses it;
+ * for tests against differences of the Jacobian in cj) */
+static PyObject *py_mass(PyObject *module, PyObject *args)
+{
+    PyObject *pobj, *mesh;
+    if (!PyArg_ParseTuple(args, "OO", &pobj, &mesh)) return NULL;
+    bc_dfn_model m;
+    bc_dfn_params p;
+    if (parse_model(module, pobj, mesh, &m, &p) < 0) return NULL;
+    bc_err err;
+    bc_err_clear(&err);
+    bc_dfn_csc csc;
+    if (bc_dfn_csc_build(&m, &csc, &err) != BC_OK) return bc_raise(module, &err, NULL);
+    npy_intp dims[1] = { (npy_intp)m.n };
+    PyArrayObject *d = (PyArrayObject *)PyArray_ZEROS(1, dims, NPY_FLOAT64, 0);
+    sunindextype *pos = (sunindextype *)PyMem_Malloc((size_t)m.n * sizeof *pos);
+    double *coef = (double *)PyMem_Malloc((size_t)m.n * sizeof *coef);
+    int64_t k = -2;
+    if (d != NULL && pos != NULL && coef != NULL) k = bc_dfn_mass_diag(&m, &csc, pos, coef);
+    if (k >= 0) {
+        double *dv = (double *)PyArray_DATA(d);
+        for (int64_t q = 0; q < k; ++q) dv[csc.rowval[pos[q]]] += coef[q];  /* diagonal: row = column */
+    } else if (k == -1) {
+        PyErr_SetString(PyExc_RuntimeError, "dF/dy': an entry outside the pattern");
+    } else {
+        PyErr_NoMemory();
+    }
+    PyMem_Free(pos);
+    PyMem_Free(coef);
+    bc_dfn_csc_free(&csc);
+    if (k < 0) {
+        Py_XDECREF(d);
+        return NULL;
+    }
+    return (PyObject *)d;
+}
+
 PyMethodDef bc_dfn_methods[] = {
     { "dfn_param_names", py_param_names, METH_NOARGS, "Names of the DFN parameters in C struct order." },
     { "dfn_layout", py_layout, METH_VARARGS, "(n, mu, ml, diff_id, scales) of a DFN mesh." },
     { "dfn_residual", py_residual, METH_VARARGS, "The C DFN residual F(y, y') (for tests)." },
     { "dfn_jacobian", py_jacobian, METH_VARARGS, "(dense coloured-FD Jacobian, number of colours) (for tests)." },
+    { "dfn_mass", py_mass, METH_VARARGS, "The diagonal of dF/dy' (for tests)." },
     { "dfn_rest_state", py_rest_state, METH_VARARGS, "The rested state vector at an SOC." },
     { "dfn_new", py_new, METH_VARARGS, "A new DFN simulator (capsule)." },
     { "dfn_rest", py_rest, METH_VARARGS, "Put the simulator at rest at an SOC." },

@@ -375,6 +375,28 @@ def test_analytic_jacobian_matches_finite_differences_of_the_c_residual(sei):
             assert np.all(np.abs(exact - fd) <= 2e-6 * row_scale)
 
 
+@pytest.mark.parametrize("sei", [NO_SEI, SEI_RAMADASS2004])
+def test_mass_diagonal_is_the_residuals_dependence_on_y_dot(sei):
+    # the BDF refactorises M(c) = dF/dy + c dF/dy' at a new c from the stored dF/dy and this diagonal
+    model = DFN(sei=sei, n_neg=4, n_sep=3, n_pos=4, n_r_neg=5, n_r_pos=4)
+    p, mesh = model._packed, model.mesh
+    _, _, _, diff_id, scales = _core.dfn_layout(p, mesh)
+    d = _core.dfn_mass(p, mesh)
+    assert np.array_equal(d != 0.0, diff_id != 0.0)  # exactly the differential rows
+    rng = np.random.default_rng(5)
+    y = model.rest_state(0.6, 2e-9) + 1e-3 * scales * rng.standard_normal(model.n_states)
+    yp = 1e-4 * scales * rng.standard_normal(model.n_states)
+    v = scales * rng.standard_normal(model.n_states)
+    r0 = _core.dfn_residual(p, mesh, y, yp, 0, 2.3)
+    r1 = _core.dfn_residual(p, mesh, y, yp + v, 0, 2.3)
+    # F is linear in y' with a diagonal coefficient: the difference is d * v to round-off
+    assert np.allclose(r1 - r0, d * v, rtol=1e-12, atol=1e-12 * np.abs(r0).max())
+    floor = 1e-7 * np.abs(y) + 1e-7 * scales
+    a0, _ = _core.dfn_jacobian(p, mesh, y, yp, 0.0, 0, 2.3, floor, True)
+    a1, _ = _core.dfn_jacobian(p, mesh, y, yp, 37.0, 0, 2.3, floor, True)
+    assert np.allclose(a1 - a0, np.diag(37.0 * d), rtol=1e-13, atol=1e-13 * np.abs(a1).max())
+
+
 def test_analytic_and_fd_jacobians_give_the_same_discharge():
     ra = simulate(DFN(jacobian="analytic", **COARSE), CC(4.6), soc0=0.9, n_out=50)
     rf = simulate(DFN(jacobian="fd", **COARSE), CC(4.6), soc0=0.9, n_out=50)

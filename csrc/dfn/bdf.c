@@ -15,9 +15,11 @@
  *   step t_n -> t_{n+1} = t_n + h at order k, nodes x_0 = t_{n+1}, x_j = t_{n+1-j} (j = 1..k):
  *     y'_{n+1} = sum_j l_j'(x_0) y_{n+1-j}     (l_j: Lagrange basis of the k+1 nodes)
  *     solve F(t_{n+1}, y, c0 y + sum_{j>=1} l_j'(x_0) y_{n+1-j}) = 0 for y,  c0 = l_0'(x_0),
- *     by Newton with the matrix dF/dy + c0 dF/dy' (reused while c0 stays within a factor BDF_DCJ,
- *     with IDA's correction scaling 2 / (1 + c0/c0_J); refreshed when the iteration stalls, or
- *     as soon as the measured rate cannot pass the test by the last allowed iteration);
+ *     by Newton with the matrix dF/dy + c0 dF/dy': dF/dy' is a constant diagonal, so dF/dy is
+ *     stored and the matrix refactorised from it when c0 moves by more than a factor BDF_DCJ (in
+ *     between, IDA's correction scaling 2 / (1 + c0/c0_J)); dF/dy itself is recomputed when the
+ *     iteration stalls or converges slowly, after BDF_MSBJ steps, or as soon as the measured rate
+ *     cannot pass the test by the last allowed iteration;
  *   predictor: the polynomial through t_n .. t_{n-k} extrapolated to t_{n+1};
  *   local error: E = C_k / (1 + C_k) * ||y - y_pred||, C_k the BDF error constants 1/2, 2/9, 3/22,
  *     12/125, 10/137 (Milne's device with equal-step constants), in IDA's weighted RMS norm over
@@ -56,8 +58,13 @@
 #define BDF_KMAX 3        /* highest order: 5 took more steps than 3 on all three cases */
 #define BDF_NH (BDF_KMAX + 2)  /* history kept: order k uses k points, its predictor k + 1, raising it k + 2 */
 #define BDF_EPCON 0.33    /* Newton tolerance in error-test units (IDA's value; here in the max norm) */
-#define BDF_DCJ 4.1       /* the matrix is refreshed when c0 moves by more than this factor */
-#define BDF_MSBJ 20       /* steps between matrix refreshes at most (CVODE's msbp) */
+#define BDF_DCJ 1.5       /* the matrix is refactorised (from the stored dF/dy) when c0 moves by more than
+                           * this factor: 1.3-2 within 5 %, 4.1 (a new dF/dy) 20-30 % slower */
+#define BDF_SSREF 0.05    /* rate memory (ss) at least this after such a refactorisation (the first
+                           * correction passes up to 0.33 / 0.05 = 6.6 tolerances): 0.02-0.05 best */
+#define BDF_CRESET 0.3    /* rate memory reset to 1 (a second iteration) when c0 is off by more than 30 % */
+#define BDF_SSJAC 0.2     /* a converged rate above ss = 0.2 (contraction 1/6) asks for a new dF/dy */
+#define BDF_MSBJ 20       /* steps between new dF/dy at most (CVODE's msbp) */
 #define BDF_GROW1 10.0    /* largest step growth at order 1 (no step-ratio limit; 2.4 at order 2, 2 above) */
 #define BDF_ESAFE 1.5     /* safety factor on the error estimate: 1.0 gave 2-4x IDA's voltage error at
                            * equal rtol on PETLION's case, 1.5 is within 2x for 6 % more time */
@@ -82,8 +89,13 @@ struct bc_dfn_bdf {
     double *del, *res;     /* Newton correction and right-hand side */
     double *yp0, *y, *yp, *ypred, *hsum, *ewt, *mask, *ones, *w1, *w2, *w3, *jval, *ytmp;
     int64_t ndiff;
+    double *jsave;         /* dF/dy where it was last computed (full CSC values) */
+    int jvalid;            /* jsave holds one */
+    sunindextype *mpos;    /* dF/dy' (a constant diagonal): positions in the CSC values, coefficients */
+    double *mcoef;
+    int64_t nmass;
     bdf_lin lin[2];        /* iteration matrices: [0] the steps', [1] the consistent initialisation's */
-    int nsetup;            /* steps since the steps' matrix was last computed */
+    int nsetup;            /* steps since dF/dy was last computed */
     double e_last, h_last; /* error estimate and size of the last accepted step (e_last 0: none) */
     int k_elast;           /* its order */
     double g_prev[BC_DFN_NLIM];
@@ -96,8 +108,9 @@ void bc_dfn_bdf_free(bc_dfn_bdf *b)
     for (int j = 0; j < 2; ++j) bdf_lin_free(&b->lin[j]);
     bc_dfn_cplan_free(&b->plan);
     double *arr[] = { b->del, b->res, b->yp0, b->y, b->yp, b->ypred, b->hsum, b->ewt, b->mask, b->ones, b->w1, b->w2,
-                      b->w3, b->jval, b->ytmp };
+                      b->w3, b->jval, b->ytmp, b->jsave, b->mcoef };
     for (size_t j = 0; j < sizeof arr / sizeof arr[0]; ++j) free(arr[j]);
+    free(b->mpos);
     free(b);
 }
 
@@ -114,10 +127,19 @@ int bc_dfn_bdf_new(const bc_dfn_sim *s, bc_dfn_bdf **out, bc_err *err)
     double **arr[] = { &b->del, &b->res, &b->yp0, &b->y, &b->yp, &b->ypred, &b->hsum, &b->ewt, &b->mask, &b->ones,
                        &b->w1, &b->w2, &b->w3, &b->ytmp };
     for (size_t j = 0; j < sizeof arr / sizeof arr[0]; ++j) ok &= (*arr[j] = (double *)malloc(sz)) != NULL;
-    b->jval = (double *)malloc((size_t)(s->csc.nnz > 0 ? s->csc.nnz : 1) * sizeof(double));
-    if (!ok || b->jval == NULL) {
+    const size_t nnz = (size_t)(s->csc.nnz > 0 ? s->csc.nnz : 1);
+    b->jval = (double *)malloc(nnz * sizeof(double));
+    b->jsave = (double *)malloc(nnz * sizeof(double));
+    b->mcoef = (double *)malloc(sz);
+    b->mpos = (sunindextype *)malloc((size_t)n * sizeof(sunindextype));
+    if (ok && b->mpos && b->mcoef) b->nmass = bc_dfn_mass_diag(&s->m, &s->csc, b->mpos, b->mcoef);
+    if (!ok || b->jval == NULL || b->jsave == NULL || b->mpos == NULL || b->mcoef == NULL) {
         bc_dfn_bdf_free(b);
         return bc_fail(err, BC_ENOMEM, "cannot allocate the BDF work space");
+    }
+    if (b->nmass < 0) {
+        bc_dfn_bdf_free(b);
+        return bc_fail(err, BC_EINTERNAL, "BDF: dF/dy' has an entry outside the Jacobian's pattern");
     }
     /* the shells are condensed out on the KLU path (the plan is empty where the pattern is not
      * the expected one); the band path keeps the full matrix */
@@ -193,29 +215,79 @@ static void lagrange_d0(const double *x, int m, double *d)
     }
 }
 
+/*
+ * out = sum_{j<m} w[j] v[j] (and out2 = sum_{j<m2} w2[j] v[j] in the same pass when out2 is not
+ * NULL, m2 <= m).  Instantiated for each m by the switch below, so that the loop over j unrolls and
+ * the one over i vectorises: the history passes (predictor, y' history sum, order estimate) were a
+ * sixth of a 1C discharge with m a run-time bound.  The sums run in the order of j as before.
+ */
+static inline void lincomb_m(int64_t n, const int m, const double *w, double *const *v, double *restrict out,
+                             const int m2, const double *w2, double *restrict out2)
+{
+    const double *p[BDF_NH];
+    for (int j = 0; j < m; ++j) p[j] = v[j];
+    if (out2 == NULL) {
+        for (int64_t i = 0; i < n; ++i) {
+            double a = 0.0;
+            for (int j = 0; j < m; ++j) a += w[j] * p[j][i];
+            out[i] = a;
+        }
+        return;
+    }
+    for (int64_t i = 0; i < n; ++i) {
+        double a = 0.0, c = 0.0;
+        for (int j = 0; j < m; ++j) {
+            a += w[j] * p[j][i];
+            if (j < m2) c += w2[j] * p[j][i];
+        }
+        out[i] = a;
+        out2[i] = c;
+    }
+}
+
+static void lincomb(int64_t n, int m, const double *w, double *const *v, double *out, int m2, const double *w2,
+                    double *out2)
+{
+    switch (m) {
+    case 1: lincomb_m(n, 1, w, v, out, m2, w2, out2); break;
+    case 2: lincomb_m(n, 2, w, v, out, m2, w2, out2); break;
+    case 3: lincomb_m(n, 3, w, v, out, m2, w2, out2); break;
+    case 4: lincomb_m(n, 4, w, v, out, m2, w2, out2); break;
+    default: lincomb_m(n, BDF_NH, w, v, out, m2, w2, out2); break;
+    }
+}
+
 /* out = polynomial through hist[0..m-1] evaluated at t. */
 static void interp(const bc_dfn_bdf *b, int m, double t, double *out)
 {
     double w[BDF_NH];
     lagrange(b->th, m, t, w);
-    for (int64_t i = 0; i < b->n; ++i) {
-        double v = 0.0;
-        for (int j = 0; j < m; ++j) v += w[j] * b->hist[j][i];
-        out[i] = v;
-    }
+    lincomb(b->n, m, w, b->hist, out, 0, NULL, NULL);
 }
 
 /* ---------------------------------------------------------------- Newton */
 
-/* Iteration matrix dF/dy + c0 dF/dy' at (y, yp), factorised.  0 ok, 1 residual failure or a
+/* L factorised at c0 from the stored dF/dy: M = jsave + c0 dF/dy' (a constant diagonal).  reuse:
+ * equilibrate with L's last factors.  0 ok, 1 singular. */
+static int factor_at(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, int reuse)
+{
+    double *val = b->jval;
+    memcpy(val, b->jsave, (size_t)s->csc.nnz * sizeof(double));
+    for (int64_t q = 0; q < b->nmass; ++q) val[b->mpos[q]] += c0 * b->mcoef[q];
+    return bdf_lin_factor(L, s, &b->plan, val, c0, reuse) != 0;
+}
+
+/* dF/dy at (y, yp) into b->jsave, and L factorised at c0 from it.  0 ok, 1 residual failure or a
  * derivative not finite at this iterate (recoverable), -1 solver error. */
 static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const double *y, const double *yp)
 {
     const bc_dfn_model *m = &s->m;
     s->stats[2] += 1;
-    double *val = b->jval;
+    double *jac = b->jsave;
+    b->nsetup = 0;
+    b->jvalid = 0;
     if (s->analytic) {
-        int rc = bc_dfn_jac_analytic(m, &s->csc, s->mode, s->value, c0, y, val);
+        int rc = bc_dfn_jac_analytic(m, &s->csc, s->mode, s->value, 0.0, y, jac);
         if (rc != 0) return rc == 1 ? 1 : -1;  /* 1: not finite at this iterate (recoverable) */
     } else {
         s->stats[1] += 1 + s->csc.ncolor;
@@ -226,11 +298,24 @@ static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, con
             double a1 = s->rtol * fabs(y[k]) + av[k], a2 = sq * s->scale[k];
             s->incfloor[k] = a1 > a2 ? a1 : a2;
         }
-        if (bc_dfn_jac_fd(m, &s->csc, s->mode, s->value, c0, y, yp, b->ytmp, s->incfloor, b->w1, b->w2, b->w3, val) != 0)
+        if (bc_dfn_jac_fd(m, &s->csc, s->mode, s->value, 0.0, y, yp, b->ytmp, s->incfloor, b->w1, b->w2, b->w3, jac) != 0)
             return 1;
     }
-    if (bdf_lin_factor(L, s, &b->plan, val, c0) != 0) return 1;
-    if (L == &b->lin[0]) b->nsetup = 0;
+    b->jvalid = 1;
+    return factor_at(s, b, L, c0, 0);
+}
+
+/*
+ * The steps' matrix at a new c0 from the stored dF/dy: no derivatives, only the factorisation.  The
+ * rate memory is kept (not below BDF_SSREF): it measures how far dF/dy has moved since it was
+ * computed, which the new c0 does not change.  0 ok, 1 singular.
+ */
+static int refactor_at(bc_dfn_sim *s, bc_dfn_bdf *b, double c0)
+{
+    bdf_lin *L = &b->lin[0];
+    const double ss = L->ss;
+    if (factor_at(s, b, L, c0, 1) != 0) return 1;
+    L->ss = fmax(ss, BDF_SSREF);
     return 0;
 }
 
@@ -245,7 +330,7 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
     double oldnrm = 0.0;
     const double scale = (L->cjJ != c0) ? 2.0 / (1.0 + c0 / L->cjJ) : 1.0;
     /* the rate remembered from the last solve speaks for this matrix only while c0 is close */
-    if (fabs(c0 / L->cjJ - 1.0) > 0.3 && L->ss < 1.0) L->ss = 1.0;
+    if (fabs(c0 / L->cjJ - 1.0) > BDF_CRESET && L->ss < 1.0) L->ss = 1.0;
     for (int64_t i = 0; i < n; ++i) yp[i] = c0 * y[i] + hsum[i];
     for (int it = 0; it < maxit; ++it) {
         s->stats[1] += 1;
@@ -429,10 +514,10 @@ static int reset(bc_dfn_sim *s, bc_dfn_bdf *b, double tnext, bc_err *err)
     restart_history(b, s->t, y);
     set_ewt(s, b, y);
     /* forget the steps' matrix: a run from a given state and input then does not depend on what
-     * ran before (snapshot/restore replays exactly); after a jump the first step's c0 is far from
-     * the old one anyway, so this costs few extra matrices */
+     * ran before (snapshot/restore replays exactly); the first step's is factorised from the dF/dy
+     * the initialisation just computed, and its rate measured afresh */
     b->lin[0].cjJ = 0.0;
-    b->nsetup = 0;
+    b->lin[0].ss = 20.0;
     double ypn = wrms_diff2(b->yp0, NULL, b->ewt, b->mask, b->n, b->ndiff);
     double span = tnext - s->t;
     double h0 = ypn > 0.0 ? BDF_H0FAC / ypn : span;
@@ -493,17 +578,15 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         for (int j = 1; j <= k; ++j) x[j] = b->th[j - 1];
         lagrange_d0(x, k + 1, d);
         const double c0 = d[0];
-        for (int64_t i = 0; i < n; ++i) {
-            double v = 0.0;
-            for (int j = 1; j <= k; ++j) v += d[j] * b->hist[j - 1][i];
-            b->hsum[i] = v;
-        }
         double kappa;
         int taylor = b->nh < k + 1;
-        if (!taylor) {
-            interp(b, k + 1, t1, b->ypred);
+        if (!taylor) {  /* the predictor and the history part of y' in one pass */
+            double w[BDF_NH];
+            lagrange(b->th, k + 1, t1, w);
+            lincomb(n, k + 1, w, b->hist, b->ypred, k, d + 1, b->hsum);
             kappa = BDF_ESAFE * bdf_C[k] / (1.0 + bdf_C[k]);
         } else {  /* first step after a reset: Taylor predictor */
+            lincomb(n, k, d + 1, b->hist, b->hsum, 0, NULL, NULL);
             for (int64_t i = 0; i < n; ++i) b->ypred[i] = b->hist[0][i] + h * b->yp0[i];
             kappa = 0.5;
         }
@@ -511,12 +594,14 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         memcpy(b->y, b->ypred, (size_t)n * sizeof(double));
         int fresh = 0;
         bdf_lin *L = &b->lin[0];
-        if (L->cjJ == 0.0 || c0 / L->cjJ > BDF_DCJ || L->cjJ / c0 > BDF_DCJ || b->nsetup >= BDF_MSBJ) {
+        if (b->nsetup >= BDF_MSBJ || !b->jvalid) {
             for (int64_t i = 0; i < n; ++i) b->yp[i] = c0 * b->y[i] + b->hsum[i];
             int st = setup_matrix(s, b, L, c0, b->y, b->yp);
             if (st < 0) goto linfail;
             fresh = st == 0;
             if (st > 0) goto newton_failed;
+        } else if (L->cjJ == 0.0 || c0 / L->cjJ > BDF_DCJ || L->cjJ / c0 > BDF_DCJ) {
+            if (refactor_at(s, b, c0) != 0) goto newton_failed;
         }
         /* after repeated failures allow a longer (full-Newton) iteration: strongly nonlinear
          * states (a depleted electrolyte at a high current) converge, but slowly */
@@ -558,6 +643,7 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         }
         /* accepted: order and step size for the next step */
         s->stats[0] += 1;
+        if (L->ss > BDF_SSJAC && L->ss < 20.0) b->nsetup = BDF_MSBJ;  /* slow: new dF/dy next step */
         b->nsetup += 1;
         int knew = k;
         double Ek = E;

@@ -52,6 +52,8 @@ int bdf_lin_init(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, bc_e
             memcpy(SUNSparseMatrix_IndexValues(L->A), rowval, (size_t)nnz * sizeof(sunindextype));
         }
         L->LS = L->A ? SUNLinSol_KLU(L->vb, L->A, s->ctx) : NULL;
+        /* no scaling (and no check) inside KLU: the matrix comes equilibrated (bdf_lin_factor) */
+        if (L->LS) SUNLinSol_KLUGetCommon(L->LS)->scale = -1;
 #else
         (void)colptr; (void)rowval; (void)nnz;
 #endif
@@ -63,10 +65,16 @@ int bdf_lin_init(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, bc_e
     return BC_OK;
 }
 
-/* Row, then column equilibration of a CSC matrix in place (rs, cs: the factors applied). */
+/* Row, then column equilibration of a CSC matrix in place (rs, cs: the factors applied); with
+ * reuse, the factors rs, cs given are applied instead. */
 static void equilibrate(const sunindextype *colptr, const sunindextype *rowval, int64_t ncol, double *val,
-                        double *rs, double *cs)
+                        double *rs, double *cs, int reuse)
 {
+    if (reuse) {
+        for (int64_t j = 0; j < ncol; ++j)
+            for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) val[q] *= rs[rowval[q]] * cs[j];
+        return;
+    }
     for (int64_t i = 0; i < ncol; ++i) rs[i] = 0.0;
     for (int64_t j = 0; j < ncol; ++j)
         for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) {
@@ -85,16 +93,17 @@ static void equilibrate(const sunindextype *colptr, const sunindextype *rowval, 
     }
 }
 
-int bdf_lin_factor(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, double *val, double c0)
+int bdf_lin_factor(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, double *val, double c0, int reuse)
 {
+    reuse = reuse && L->cjJ != 0.0;  /* factors exist */
     L->cjJ = 0.0;
     if (L->cond) {
         if (bc_dfn_condense(plan, val, &L->num) != 0) return 1;
         double *rv = SUNSparseMatrix_Data(L->A);
         memcpy(rv, L->num.val, (size_t)plan->nnz * sizeof(double));
-        equilibrate(plan->colptr, plan->rowval, plan->nr, rv, L->rs, L->cs);
+        equilibrate(plan->colptr, plan->rowval, plan->nr, rv, L->rs, L->cs, reuse);
     } else {
-        equilibrate(s->csc.colptr, s->csc.rowval, s->csc.n, val, L->rs, L->cs);
+        equilibrate(s->csc.colptr, s->csc.rowval, s->csc.n, val, L->rs, L->cs, reuse);
         if (s->linsol == BC_DFN_LS_BAND) {
             SUNMatZero(L->A);
             for (int64_t j = 0; j < s->csc.n; ++j) {

@@ -29,8 +29,9 @@ typedef struct bdf_lin {
 int bdf_lin_init(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, bc_err *err);
 void bdf_lin_free(bdf_lin *L);
 
-/* Factorise the matrix whose full CSC values are val (overwritten) at c0; 0 ok, 1 singular. */
-int bdf_lin_factor(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, double *val, double c0);
+/* Factorise the matrix whose full CSC values are val (overwritten) at c0; 0 ok, 1 singular.  reuse:
+ * equilibrate with the factors of the last factorisation (a matrix that differs from it only by c0). */
+int bdf_lin_factor(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, double *val, double c0, int reuse);
 
 /* del = M^-1 res (length s->m.n); 0 ok, 1 failure. */
 int bdf_lin_solve(bdf_lin *L, const bc_dfn_cplan *plan, const double *res, double *del);

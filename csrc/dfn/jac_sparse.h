@@ -48,4 +48,12 @@ int bc_dfn_jac_fd(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, double
 int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, double value, double cj,
                         const double *y, double *val);
 
+/*
+ * dF/dy' of the residual, a constant diagonal (eps_e on the electrolyte rows, 1 on the shells and the
+ * film): its entries' positions in csc's value order (pos) and values (coef), at most m->n of each.
+ * Returns their number, or -1 if one is not in the pattern (a bug).  M(c) = dF/dy + c dF/dy', so a
+ * matrix computed at c0 becomes the one at c1 by adding (c1 - c0) coef at pos.
+ */
+int64_t bc_dfn_mass_diag(const bc_dfn_model *m, const bc_dfn_csc *csc, sunindextype *pos, double *coef);
+
 #endif /* BC_DFN_JAC_SPARSE_H */

@@ -63,6 +63,46 @@ static inline double region_eps2(const bc_dfn_model *m, int r)
     return r == 0 ? m->p.eps2_n : (r == 1 ? m->p.eps2_s : m->p.eps2_p);
 }
 
+/* One entry of dF/dy' (see mass_walk); 0, or 1 if it is not in the pattern. */
+static inline int mass_entry(const bc_dfn_csc *csc, int64_t row, double c, double cj, double *val,
+                             sunindextype *pos, double *coef, int64_t k)
+{
+    sunindextype q = at(csc, row, row);
+    if (val != NULL && q >= 0) val[q] += cj * c;
+    if (pos != NULL) {
+        pos[k] = q;
+        coef[k] = c;
+    }
+    return q < 0;
+}
+
+/*
+ * The residual's dF/dy' (residual.c): a constant diagonal, eps_e on the electrolyte rows and 1 on
+ * the shells and the film thickness.  With val: val += cj dF/dy'; with pos/coef: the entries'
+ * positions in csc's value order and their coefficients.  Returns the number of entries, or -1 if
+ * one is not in the pattern.
+ */
+static int64_t mass_walk(const bc_dfn_model *m, const bc_dfn_csc *csc, double cj, double *val, sunindextype *pos,
+                         double *coef)
+{
+    int64_t k = 0;
+    int bad = 0;
+    for (int ix = 0; ix < m->nx; ++ix) {
+        int r = bc_dfn_region(m, ix);
+        bad |= mass_entry(csc, bc_dfn_i_ce(m, ix), region_eps2(m, r), cj, val, pos, coef, k++);
+        if (r == 1) continue;
+        int nr = r == 0 ? m->nr_n : m->nr_p;
+        for (int i = 0; i < nr; ++i) bad |= mass_entry(csc, bc_dfn_i_cs(m, ix, i), 1.0, cj, val, pos, coef, k++);
+        if (r == 0) bad |= mass_entry(csc, bc_dfn_i_delta(m, ix), 1.0, cj, val, pos, coef, k++);
+    }
+    return bad ? -1 : k;
+}
+
+int64_t bc_dfn_mass_diag(const bc_dfn_model *m, const bc_dfn_csc *csc, sunindextype *pos, double *coef)
+{
+    return mass_walk(m, csc, 0.0, NULL, pos, coef);
+}
+
 int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, double value, double cj,
                         const double *y, double *val)
 {
@@ -78,7 +118,6 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
         int64_t ice = bc_dfn_i_ce(m, ix), iphi2 = bc_dfn_i_phi2(m, ix);
         double ce = y[ice];
         /* ---- electrolyte rows: faces to the left (ix-1, ix) and right (ix, ix+1) */
-        add(csc, val, ice, ice, cj * region_eps2(m, r), &bad);
         for (int side = -1; side <= 1; side += 2) {
             int jx = ix + side;
             if (jx < 0 || jx >= nx) continue;
@@ -187,7 +226,6 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
         const double *gin = r == 0 ? m->gin_n : m->gin_p, *gout = r == 0 ? m->gout_n : m->gout_p;
         const double gsurf = r == 0 ? m->gsurf_n : m->gsurf_p;
         for (int i = 0; i < nr; ++i) {
-            add(csc, val, ics + i, ics + i, cj, &bad);
             if (i > 0) {
                 add(csc, val, ics + i, ics + i, gin[i], &bad);
                 add(csc, val, ics + i, ics + i - 1, -gin[i], &bad);
@@ -202,7 +240,6 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
         }
         if (r == 0) {
             int64_t id = col[VD];
-            add(csc, val, id, id, cj, &bad);
             double c = p->M_P / (p->a_n * p->rho_P * F);
             for (int q = 0; q < NV; ++q)
                 if (d_jsd[q] != 0.0) add(csc, val, id, col[q], c * d_jsd[q], &bad);
@@ -223,5 +260,6 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
         break;
     default: add(csc, val, iI, iI, 1.0, &bad); break;
     }
+    if (mass_walk(m, csc, cj, val, NULL, NULL) < 0) bad |= 2;
     return (bad & 2) ? 2 : bad;
 }
