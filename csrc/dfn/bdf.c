@@ -81,13 +81,14 @@ struct bc_dfn_bdf {
     int64_t n;
     double *hist[BDF_NH];  /* accepted states, hist[0] the newest, at times th[] */
     double th[BDF_NH];
+    double hrow[BDF_NH][BC_DFN_NOUT];  /* the output row (V, I, SOC, ...) of each history state */
     int nh;                /* valid history points */
     int k;                 /* order of the next step */
     int klast;             /* order of the last accepted step */
     int nsame;             /* accepted steps since the order last changed */
     double h;              /* next step size [s] */
     double *del, *res;     /* Newton correction and right-hand side */
-    double *yp0, *y, *yp, *ypred, *hsum, *ewt, *mask, *ones, *w1, *w2, *w3, *jval, *ytmp;
+    double *yp0, *y, *yp, *ypred, *ylow, *hsum, *ewt, *mask, *ones, *w1, *w2, *w3, *jval, *ytmp;
     int64_t ndiff;
     double *jsave;         /* dF/dy where it was last computed (full CSC values) */
     int jvalid;            /* jsave holds one */
@@ -107,8 +108,8 @@ void bc_dfn_bdf_free(bc_dfn_bdf *b)
     for (int j = 0; j < BDF_NH; ++j) free(b->hist[j]);
     for (int j = 0; j < 2; ++j) bdf_lin_free(&b->lin[j]);
     bc_dfn_cplan_free(&b->plan);
-    double *arr[] = { b->del, b->res, b->yp0, b->y, b->yp, b->ypred, b->hsum, b->ewt, b->mask, b->ones, b->w1, b->w2,
-                      b->w3, b->jval, b->ytmp, b->jsave, b->mcoef };
+    double *arr[] = { b->del, b->res, b->yp0, b->y, b->yp, b->ypred, b->ylow, b->hsum, b->ewt, b->mask, b->ones,
+                      b->w1, b->w2, b->w3, b->jval, b->ytmp, b->jsave, b->mcoef };
     for (size_t j = 0; j < sizeof arr / sizeof arr[0]; ++j) free(arr[j]);
     free(b->mpos);
     free(b);
@@ -124,8 +125,8 @@ int bc_dfn_bdf_new(const bc_dfn_sim *s, bc_dfn_bdf **out, bc_err *err)
     b->n = n;
     int ok = 1;
     for (int j = 0; j < BDF_NH; ++j) ok &= (b->hist[j] = (double *)malloc(sz)) != NULL;
-    double **arr[] = { &b->del, &b->res, &b->yp0, &b->y, &b->yp, &b->ypred, &b->hsum, &b->ewt, &b->mask, &b->ones,
-                       &b->w1, &b->w2, &b->w3, &b->ytmp };
+    double **arr[] = { &b->del, &b->res, &b->yp0, &b->y, &b->yp, &b->ypred, &b->ylow, &b->hsum, &b->ewt, &b->mask,
+                       &b->ones, &b->w1, &b->w2, &b->w3, &b->ytmp };
     for (size_t j = 0; j < sizeof arr / sizeof arr[0]; ++j) ok &= (*arr[j] = (double *)malloc(sz)) != NULL;
     const size_t nnz = (size_t)(s->csc.nnz > 0 ? s->csc.nnz : 1);
     b->jval = (double *)malloc(nnz * sizeof(double));
@@ -216,53 +217,56 @@ static void lagrange_d0(const double *x, int m, double *d)
 }
 
 /*
- * out = sum_{j<m} w[j] v[j] (and out2 = sum_{j<m2} w2[j] v[j] in the same pass when out2 is not
- * NULL, m2 <= m).  Instantiated for each m by the switch below, so that the loop over j unrolls and
- * the one over i vectorises: the history passes (predictor, y' history sum, order estimate) were a
- * sixth of a 1C discharge with m a run-time bound.  The sums run in the order of j as before.
+ * out = sum_{j<m} w[j] v[j], and in the same pass out2 = sum_{j<m2} w2[j] v[j] and out3 = sum_{j<m3}
+ * w3[j] v[j] where out2 / out3 are not NULL (m2, m3 <= m).  Instantiated for each m by the switch
+ * below, so that the loop over j unrolls and the one over i vectorises: the history passes
+ * (predictor, y' history sum, order estimate) were a sixth of a 1C discharge with m a run-time bound
+ * and one pass each.  The sums run in the order of j.
  */
-static inline void lincomb_m(int64_t n, const int m, const double *w, double *const *v, double *restrict out,
-                             const int m2, const double *w2, double *restrict out2)
+typedef struct {
+    int m;
+    const double *w;
+    double *out;
+} bdf_comb;
+
+static inline void lincomb_m(int64_t n, const int m, double *const *v, bdf_comb c1, bdf_comb c2, bdf_comb c3)
 {
     const double *p[BDF_NH];
     for (int j = 0; j < m; ++j) p[j] = v[j];
-    if (out2 == NULL) {
-        for (int64_t i = 0; i < n; ++i) {
-            double a = 0.0;
-            for (int j = 0; j < m; ++j) a += w[j] * p[j][i];
-            out[i] = a;
-        }
-        return;
-    }
+    double *restrict o1 = c1.out, *restrict o2 = c2.out, *restrict o3 = c3.out;
     for (int64_t i = 0; i < n; ++i) {
-        double a = 0.0, c = 0.0;
+        double a = 0.0, b = 0.0, c = 0.0;
         for (int j = 0; j < m; ++j) {
-            a += w[j] * p[j][i];
-            if (j < m2) c += w2[j] * p[j][i];
+            const double x = p[j][i];
+            a += c1.w[j] * x;
+            if (o2 != NULL && j < c2.m) b += c2.w[j] * x;
+            if (o3 != NULL && j < c3.m) c += c3.w[j] * x;
         }
-        out[i] = a;
-        out2[i] = c;
+        o1[i] = a;
+        if (o2 != NULL) o2[i] = b;
+        if (o3 != NULL) o3[i] = c;
     }
 }
 
-static void lincomb(int64_t n, int m, const double *w, double *const *v, double *out, int m2, const double *w2,
-                    double *out2)
+static void lincomb(int64_t n, double *const *v, bdf_comb c1, bdf_comb c2, bdf_comb c3)
 {
-    switch (m) {
-    case 1: lincomb_m(n, 1, w, v, out, m2, w2, out2); break;
-    case 2: lincomb_m(n, 2, w, v, out, m2, w2, out2); break;
-    case 3: lincomb_m(n, 3, w, v, out, m2, w2, out2); break;
-    case 4: lincomb_m(n, 4, w, v, out, m2, w2, out2); break;
-    default: lincomb_m(n, BDF_NH, w, v, out, m2, w2, out2); break;
+    switch (c1.m) {
+    case 1: lincomb_m(n, 1, v, c1, c2, c3); break;
+    case 2: lincomb_m(n, 2, v, c1, c2, c3); break;
+    case 3: lincomb_m(n, 3, v, c1, c2, c3); break;
+    case 4: lincomb_m(n, 4, v, c1, c2, c3); break;
+    default: lincomb_m(n, BDF_NH, v, c1, c2, c3); break;
     }
 }
+
+static const bdf_comb bdf_none = { 0, NULL, NULL };
 
 /* out = polynomial through hist[0..m-1] evaluated at t. */
 static void interp(const bc_dfn_bdf *b, int m, double t, double *out)
 {
     double w[BDF_NH];
     lagrange(b->th, m, t, w);
-    lincomb(b->n, m, w, b->hist, out, 0, NULL, NULL);
+    lincomb(b->n, b->hist, (bdf_comb){ m, w, out }, bdf_none, bdf_none);
 }
 
 /* ---------------------------------------------------------------- Newton */
@@ -298,7 +302,8 @@ static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, con
             double a1 = s->rtol * fabs(y[k]) + av[k], a2 = sq * s->scale[k];
             s->incfloor[k] = a1 > a2 ? a1 : a2;
         }
-        if (bc_dfn_jac_fd(m, &s->csc, s->mode, s->value, 0.0, y, yp, b->ytmp, s->incfloor, b->w1, b->w2, b->w3, jac) != 0)
+        if (bc_dfn_jac_fd(m, &s->csc, s->mode, s->value, 0.0, y, yp, b->ytmp, s->incfloor, b->w1, b->w2, b->w3,
+                          jac) != 0)
             return 1;
     }
     b->jvalid = 1;
@@ -455,8 +460,9 @@ static double input_value(const bc_dfn_sim *s, const double *y, int mode)
 }
 
 /* The history is the single (consistent) state y at time t; the next step is of order 1. */
-static void restart_history(bc_dfn_bdf *b, double t, const double *y)
+static void restart_history(const bc_dfn_sim *s, bc_dfn_bdf *b, double t, const double *y)
 {
+    bc_dfn_write_row(s, t, y, b->hrow[0], NULL, 0);
     memcpy(b->hist[0], y, (size_t)b->n * sizeof(double));
     b->th[0] = t;
     b->nh = 1;
@@ -511,7 +517,7 @@ static int reset(bc_dfn_sim *s, bc_dfn_bdf *b, double tnext, bc_err *err)
         err->t_reached = s->t;
         return err->status;
     }
-    restart_history(b, s->t, y);
+    restart_history(s, b, s->t, y);
     set_ewt(s, b, y);
     /* forget the steps' matrix: a run from a given state and input then does not depend on what
      * ran before (snapshot/restore replays exactly); the first step's is factorised from the dF/dy
@@ -540,7 +546,7 @@ static void reconsist(bc_dfn_sim *s, bc_dfn_bdf *b)
     double *y = N_VGetArrayPointer(s->yy);
     memcpy(y, b->hist[0], (size_t)b->n * sizeof(double));
     if (ic_solve(s, b) == 0) {
-        restart_history(b, b->th[0], y);
+        restart_history(s, b, b->th[0], y);
         b->h = hkeep;
         s->stats[5] += 1;
     }
@@ -581,12 +587,18 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         double kappa;
         int taylor = b->nh < k + 1;
         if (!taylor) {  /* the predictor and the history part of y' in one pass */
-            double w[BDF_NH];
+            double w[BDF_NH], wl[BDF_NH];
             lagrange(b->th, k + 1, t1, w);
-            lincomb(n, k + 1, w, b->hist, b->ypred, k, d + 1, b->hsum);
+            /* and the order k - 1 predictor where the order may be lowered after the step */
+            bdf_comb low = bdf_none;
+            if (b->nsame >= k && k >= 2) {
+                lagrange(b->th, k, t1, wl);
+                low = (bdf_comb){ k, wl, b->ylow };
+            }
+            lincomb(n, b->hist, (bdf_comb){ k + 1, w, b->ypred }, (bdf_comb){ k, d + 1, b->hsum }, low);
             kappa = BDF_ESAFE * bdf_C[k] / (1.0 + bdf_C[k]);
         } else {  /* first step after a reset: Taylor predictor */
-            lincomb(n, k, d + 1, b->hist, b->hsum, 0, NULL, NULL);
+            lincomb(n, b->hist, (bdf_comb){ k, d + 1, b->hsum }, bdf_none, bdf_none);
             for (int64_t i = 0; i < n; ++i) b->ypred[i] = b->hist[0][i] + h * b->yp0[i];
             kappa = 0.5;
         }
@@ -650,8 +662,7 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         if (b->nh >= k + 1 && b->nsame >= k) {
             double Ekm1 = INFINITY;
             if (k >= 2) {
-                interp(b, k, t1, b->ytmp);
-                Ekm1 = bdf_C[k - 1] * wrms_diff2(b->y, b->ytmp, b->ewt, b->ones, n, n);
+                Ekm1 = bdf_C[k - 1] * wrms_diff2(b->y, b->ylow, b->ewt, b->ones, n, n);
             }
             if (k >= 2 && Ekm1 <= Ek) {
                 knew = k - 1;
@@ -688,9 +699,11 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         double *last = b->hist[BDF_NH - 1];
         memmove(b->hist + 1, b->hist, (BDF_NH - 1) * sizeof b->hist[0]);
         memmove(b->th + 1, b->th, (BDF_NH - 1) * sizeof b->th[0]);
+        memmove(b->hrow + 1, b->hrow, (BDF_NH - 1) * sizeof b->hrow[0]);
         b->hist[0] = last;
         memcpy(last, b->y, (size_t)n * sizeof(double));
         b->th[0] = t1;
+        bc_dfn_write_row(s, t1, last, b->hrow[0], NULL, 0);
         if (b->nh < BDF_NH) ++b->nh;
         return BC_OK;
     }
@@ -706,7 +719,8 @@ linfail:
 static int find_root(bc_dfn_sim *s, bc_dfn_bdf *b, double *troot)
 {
     double g1[BC_DFN_NLIM], g0[BC_DFN_NLIM];
-    bc_dfn_limit_values(s, b->hist[0], g1);
+    const double *r0 = b->hrow[0];
+    bc_dfn_limits_of(s, r0[BC_DFN_OUT_V], r0[BC_DFN_OUT_SOC], r0[BC_DFN_OUT_I], g1);
     int hit = 0;
     for (int q = 0; q < BC_DFN_NLIM; ++q) hit |= b->g_prev[q] > 0.0 && g1[q] <= 0.0;
     if (!hit) {
@@ -718,9 +732,9 @@ static int find_root(bc_dfn_sim *s, bc_dfn_bdf *b, double *troot)
      * node values, so the search interpolates three numbers instead of the state */
     double nv[BDF_NH], ns[BDF_NH], ni[BDF_NH];
     for (int j = 0; j < m; ++j) {
-        nv[j] = bc_dfn_voltage(&s->m, b->hist[j]);
-        ns[j] = bc_dfn_soc(&s->m, b->hist[j]);
-        ni[j] = b->hist[j][bc_dfn_i_I(&s->m)];
+        nv[j] = b->hrow[j][BC_DFN_OUT_V];
+        ns[j] = b->hrow[j][BC_DFN_OUT_SOC];
+        ni[j] = b->hrow[j][BC_DFN_OUT_I];
     }
     double tlo = b->th[1], thi = b->th[0];
     memcpy(g0, b->g_prev, sizeof g0);
@@ -822,24 +836,22 @@ int bc_dfn_bdf_run(bc_dfn_sim *s, int64_t nseg, const double *seg_t, const int *
             const int m = b->klast + 1 < b->nh ? b->klast + 1 : b->nh;
             /* rows inside the step: the scalar outputs (V, I, SOC, mean film, lithium lost) are
              * linear in the state, so without states requested they are interpolated from their
-             * values at the step's nodes instead of interpolating the whole state per row */
-            double nodes[BDF_NH * BC_DFN_NOUT];
-            int have_nodes = 0;
+             * values at the step's nodes (b->hrow, computed once per accepted state) instead of
+             * interpolating the whole state per row */
             while (k_out < nout && t_out[k_out] <= tstop * (1 + 1e-15)) {
                 double tq = t_out[k_out++];
-                if (tq >= b->th[0]) {
+                if (tq >= b->th[0] && out_y == NULL) {
+                    memcpy(out + row * BC_DFN_NOUT, b->hrow[0], sizeof b->hrow[0]);
+                    out[row++ * BC_DFN_NOUT + BC_DFN_OUT_T] = tq;
+                } else if (tq >= b->th[0]) {
                     bc_dfn_write_row(s, tq, b->hist[0], out, out_y, row++);
                 } else if (out_y == NULL) {
-                    if (!have_nodes) {
-                        for (int j = 0; j < m; ++j) bc_dfn_write_row(s, b->th[j], b->hist[j], nodes, NULL, j);
-                        have_nodes = 1;
-                    }
                     double w[BDF_NH];
                     lagrange(b->th, m, tq, w);
                     double *o = out + row * BC_DFN_NOUT;
                     for (int qq = 0; qq < BC_DFN_NOUT; ++qq) {
                         double v = 0.0;
-                        for (int j = 0; j < m; ++j) v += w[j] * nodes[j * BC_DFN_NOUT + qq];
+                        for (int j = 0; j < m; ++j) v += w[j] * b->hrow[j][qq];
                         o[qq] = v;
                     }
                     o[BC_DFN_OUT_T] = tq;
