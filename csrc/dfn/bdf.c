@@ -346,21 +346,34 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
         s->stats[3] += 1;
         /* weighted max norm: with the RMS norm one algebraic component (a potential, which sets
          * the terminal voltage) may lag by sqrt(n) tolerances; 5x the voltage error of IDA */
-        double dn = 0.0;
-        int finite = 1;  /* a NaN, which the max skips, fails the comparison */
+        /* the max in four lanes: one chain of dependent compares was the loop's bound */
+        double mx[4] = { 0.0, 0.0, 0.0, 0.0 };
+        int fin[4] = { 1, 1, 1, 1 };  /* a NaN, which the max skips, fails the comparison */
         const double msc = -scale;
         const double *restrict del = b->del;
         double *restrict yy = y, *restrict ypp = yp;
         const double *restrict ewt = b->ewt, *restrict hs = hsum;
-        for (int64_t i = 0; i < n; ++i) {
-            double d = msc * del[i];  /* not stored back: only the update and its norm use it */
+        int64_t i = 0;
+        for (; i + 4 <= n; i += 4)
+            for (int l = 0; l < 4; ++l) {
+                double d = msc * del[i + l];  /* not stored back: only the update and its norm use it */
+                yy[i + l] += d;
+                ypp[i + l] = c0 * yy[i + l] + hs[i + l];  /* y' of the new iterate */
+                double q = fabs(d * ewt[i + l]);
+                mx[l] = q > mx[l] ? q : mx[l];  /* not fmax: a libm call in this loop */
+                fin[l] &= q <= DBL_MAX;
+            }
+        for (; i < n; ++i) {
+            double d = msc * del[i];
             yy[i] += d;
-            ypp[i] = c0 * yy[i] + hs[i];  /* y' of the new iterate (the next residual's, or the result) */
+            ypp[i] = c0 * yy[i] + hs[i];
             double q = fabs(d * ewt[i]);
-            dn = q > dn ? q : dn;  /* not fmax: a libm call in this loop */
-            finite &= q <= DBL_MAX;
+            mx[0] = q > mx[0] ? q : mx[0];
+            fin[0] &= q <= DBL_MAX;
         }
-        if (!finite) return 1;
+        if (!(fin[0] & fin[1] & fin[2] & fin[3])) return 1;
+        double dn = mx[0];
+        for (int l = 1; l < 4; ++l) dn = mx[l] > dn ? mx[l] : dn;
         if (it == 0) {
             oldnrm = dn;
             if (dn <= 1e-4 * BDF_EPCON) goto converged;
