@@ -64,6 +64,7 @@
                            * correction passes up to 0.33 / 0.05 = 6.6 tolerances): 0.02-0.05 best */
 #define BDF_CRESET 0.3    /* rate memory reset to 1 (a second iteration) when c0 is off by more than 30 % */
 #define BDF_SSJAC 0.2     /* a converged rate above ss = 0.2 (contraction 1/6) asks for a new dF/dy */
+#define BDF_ICSLOW 0.5   /* initialisation: a new matrix when a correction is more than half the last */
 #define BDF_MSBJ 20       /* steps between new dF/dy at most (CVODE's msbp) */
 #define BDF_GROW1 10.0    /* largest step growth at order 1 (no step-ratio limit; 2.4 at order 2, 2 above) */
 #define BDF_ESAFE 1.5     /* safety factor on the error estimate: 1.0 gave 2-4x IDA's voltage error at
@@ -332,7 +333,7 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
                   int maxit, int strict)
 {
     const int64_t n = b->n;
-    double oldnrm = 0.0;
+    double oldnrm = 0.0, prevn = 0.0;
     const double scale = (L->cjJ != c0) ? 2.0 / (1.0 + c0 / L->cjJ) : 1.0;
     /* the rate remembered from the last solve speaks for this matrix only while c0 is close */
     if (fabs(c0 / L->cjJ - 1.0) > BDF_CRESET && L->ss < 1.0) L->ss = 1.0;
@@ -374,6 +375,10 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
         if (!(fin[0] & fin[1] & fin[2] & fin[3])) return 1;
         double dn = mx[0];
         for (int l = 1; l < 4; ++l) dn = mx[l] > dn ? mx[l] : dn;
+        /* initialisation: a matrix that contracts by less than BDF_ICSLOW per iteration is
+         * replaced (the caller computes one at this iterate) instead of iterated to the limit */
+        if (strict && it >= 2 && dn > BDF_ICSLOW * prevn) return 1;
+        prevn = dn;
         if (it == 0) {
             oldnrm = dn;
             if (dn <= 1e-4 * BDF_EPCON) goto converged;
