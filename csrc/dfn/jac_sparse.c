@@ -34,6 +34,7 @@ void bc_dfn_csc_free(bc_dfn_csc *csc)
 {
     free(csc->gcol);
     free(csc->gptr);
+    free(csc->q3);
     free(csc->rowval);
     free(csc->colptr);
     memset(csc, 0, sizeof *csc);
@@ -103,6 +104,15 @@ int bc_dfn_csc_build(const bc_dfn_model *m, bc_dfn_csc *csc, bc_err *err)
     for (int q = 0; q < ncolor; ++q) csc->gptr[q + 1] += csc->gptr[q];
     memset(cnt, 0, (size_t)n * sizeof *cnt);
     for (int64_t j = 0; j < n; ++j) csc->gcol[csc->gptr[color[j]] + cnt[color[j]]++] = j;
+    /* positions of (i, i-1), (i, i), (i, i+1) in the values (-1 where not in the pattern) */
+    csc->q3 = (sunindextype *)malloc(3 * (size_t)n * sizeof *csc->q3);
+    if (!csc->q3) goto nomem;
+    for (int64_t i = 0; i < 3 * n; ++i) csc->q3[i] = -1;
+    for (int64_t j = 0; j < n; ++j)
+        for (sunindextype k = csc->colptr[j]; k < csc->colptr[j + 1]; ++k) {
+            int64_t r = csc->rowval[k], off = j - r;
+            if (off >= -1 && off <= 1) csc->q3[3 * r + 1 + off] = k;
+        }
     free(color);
     free(rows);
     free(start);

@@ -23,6 +23,7 @@ typedef struct bc_dfn_csc {
     int ncolor;
     int64_t *gptr;         /* ncolor + 1: columns of colour c are gcol[gptr[c] .. gptr[c+1]) */
     int64_t *gcol;         /* n */
+    sunindextype *q3;      /* 3n: positions of (i, i-1), (i, i), (i, i+1) in the values, -1 if absent */
 } bc_dfn_csc;
 
 int bc_dfn_csc_build(const bc_dfn_model *m, bc_dfn_csc *csc, bc_err *err);

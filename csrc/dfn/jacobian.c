@@ -226,13 +226,20 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
         const double *gin = r == 0 ? m->gin_n : m->gin_p, *gout = r == 0 ? m->gout_n : m->gout_p;
         const double gsurf = r == 0 ? m->gsurf_n : m->gsurf_p;
         for (int i = 0; i < nr; ++i) {
+            /* the shells' constant diffusion entries by their precomputed positions (most of the
+             * matrix's entries: a search per entry was half the evaluation) */
+            const sunindextype *q3 = csc->q3 + 3 * (ics + i);
+            if (q3[1] < 0 || (i > 0 && q3[0] < 0) || (i + 1 < nr && q3[2] < 0)) {
+                bad |= 2;  /* not in the pattern: a bug */
+                continue;
+            }
             if (i > 0) {
-                add(csc, val, ics + i, ics + i, gin[i], &bad);
-                add(csc, val, ics + i, ics + i - 1, -gin[i], &bad);
+                val[q3[1]] += gin[i];
+                val[q3[0]] -= gin[i];
             }
             if (i + 1 < nr) {
-                add(csc, val, ics + i, ics + i + 1, -gout[i], &bad);
-                add(csc, val, ics + i, ics + i, gout[i], &bad);
+                val[q3[2]] -= gout[i];
+                val[q3[1]] += gout[i];
             } else {  /* out = -gsurf j1, subtracted */
                 for (int q = 0; q < NV; ++q)
                     if (col[q] >= 0 && d_j1[q] != 0.0) add(csc, val, ics + i, col[q], gsurf * d_j1[q], &bad);
@@ -260,6 +267,6 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
         break;
     default: add(csc, val, iI, iI, 1.0, &bad); break;
     }
-    if (mass_walk(m, csc, cj, val, NULL, NULL) < 0) bad |= 2;
+    if (cj != 0.0 && mass_walk(m, csc, cj, val, NULL, NULL) < 0) bad |= 2;
     return (bad & 2) ? 2 : bad;
 }
