@@ -218,56 +218,58 @@ static void lagrange_d0(const double *x, int m, double *d)
 }
 
 /*
- * out = sum_{j<m} w[j] v[j], and in the same pass out2 = sum_{j<m2} w2[j] v[j] and out3 = sum_{j<m3}
- * w3[j] v[j] where out2 / out3 are not NULL (m2, m3 <= m).  Instantiated for each m by the switch
- * below, so that the loop over j unrolls and the one over i vectorises: the history passes
- * (predictor, y' history sum, order estimate) were a sixth of a 1C discharge with m a run-time bound
- * and one pass each.  The sums run in the order of j.
+ * o1 = sum_{j<m} w1[j] v[j] and, in the same pass, for nout >= 2 (3) o2 (o3) = the same sum with
+ * w2 (w3) over the first m - 1 vectors.  m and nout are compile-time constants in each instance
+ * (the switch below), so that the loop over j unrolls and the one over i vectorises: the history
+ * passes (predictor, y' history sum, order estimate) were a sixth of a 1C discharge with m a
+ * run-time bound and one pass each.  The sums run in the order of j.
  */
-typedef struct {
-    int m;
-    const double *w;
-    double *out;
-} bdf_comb;
-
-static inline void lincomb_m(int64_t n, const int m, double *const *v, bdf_comb c1, bdf_comb c2, bdf_comb c3)
+static inline void lincomb_m(int64_t n, const int m, const int nout, double *const *v, const double *w1,
+                             double *restrict o1, const double *w2, double *restrict o2, const double *w3,
+                             double *restrict o3)
 {
     const double *p[BDF_NH];
     for (int j = 0; j < m; ++j) p[j] = v[j];
-    double *restrict o1 = c1.out, *restrict o2 = c2.out, *restrict o3 = c3.out;
     for (int64_t i = 0; i < n; ++i) {
         double a = 0.0, b = 0.0, c = 0.0;
         for (int j = 0; j < m; ++j) {
             const double x = p[j][i];
-            a += c1.w[j] * x;
-            if (o2 != NULL && j < c2.m) b += c2.w[j] * x;
-            if (o3 != NULL && j < c3.m) c += c3.w[j] * x;
+            a += w1[j] * x;
+            if (nout >= 2 && j < m - 1) b += w2[j] * x;
+            if (nout >= 3 && j < m - 1) c += w3[j] * x;
         }
         o1[i] = a;
-        if (o2 != NULL) o2[i] = b;
-        if (o3 != NULL) o3[i] = c;
+        if (nout >= 2) o2[i] = b;
+        if (nout >= 3) o3[i] = c;
     }
 }
 
-static void lincomb(int64_t n, double *const *v, bdf_comb c1, bdf_comb c2, bdf_comb c3)
+#define BDF_LINCOMB_CASE(M)                                                \
+    case M:                                                                \
+        if (nout == 1) lincomb_m(n, M, 1, v, w1, o1, w2, o2, w3, o3);      \
+        else if (nout == 2) lincomb_m(n, M, 2, v, w1, o1, w2, o2, w3, o3); \
+        else lincomb_m(n, M, 3, v, w1, o1, w2, o2, w3, o3);                \
+        break;
+
+static void lincomb(int64_t n, int m, int nout, double *const *v, const double *w1, double *o1, const double *w2,
+                    double *o2, const double *w3, double *o3)
 {
-    switch (c1.m) {
-    case 1: lincomb_m(n, 1, v, c1, c2, c3); break;
-    case 2: lincomb_m(n, 2, v, c1, c2, c3); break;
-    case 3: lincomb_m(n, 3, v, c1, c2, c3); break;
-    case 4: lincomb_m(n, 4, v, c1, c2, c3); break;
-    default: lincomb_m(n, BDF_NH, v, c1, c2, c3); break;
+    switch (m) {
+        BDF_LINCOMB_CASE(1)
+        BDF_LINCOMB_CASE(2)
+        BDF_LINCOMB_CASE(3)
+        BDF_LINCOMB_CASE(4)
+    default: lincomb_m(n, BDF_NH, 1, v, w1, o1, w2, o2, w3, o3); break;  /* interpolation only */
     }
 }
-
-static const bdf_comb bdf_none = { 0, NULL, NULL };
+#undef BDF_LINCOMB_CASE
 
 /* out = polynomial through hist[0..m-1] evaluated at t. */
 static void interp(const bc_dfn_bdf *b, int m, double t, double *out)
 {
     double w[BDF_NH];
     lagrange(b->th, m, t, w);
-    lincomb(b->n, b->hist, (bdf_comb){ m, w, out }, bdf_none, bdf_none);
+    lincomb(b->n, m, 1, b->hist, w, out, NULL, NULL, NULL, NULL);
 }
 
 /* ---------------------------------------------------------------- Newton */
@@ -608,15 +610,12 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
             double w[BDF_NH], wl[BDF_NH];
             lagrange(b->th, k + 1, t1, w);
             /* and the order k - 1 predictor where the order may be lowered after the step */
-            bdf_comb low = bdf_none;
-            if (b->nsame >= k && k >= 2) {
-                lagrange(b->th, k, t1, wl);
-                low = (bdf_comb){ k, wl, b->ylow };
-            }
-            lincomb(n, b->hist, (bdf_comb){ k + 1, w, b->ypred }, (bdf_comb){ k, d + 1, b->hsum }, low);
+            const int low = b->nsame >= k && k >= 2;
+            if (low) lagrange(b->th, k, t1, wl);
+            lincomb(n, k + 1, low ? 3 : 2, b->hist, w, b->ypred, d + 1, b->hsum, wl, b->ylow);
             kappa = BDF_ESAFE * bdf_C[k] / (1.0 + bdf_C[k]);
         } else {  /* first step after a reset: Taylor predictor */
-            lincomb(n, b->hist, (bdf_comb){ k, d + 1, b->hsum }, bdf_none, bdf_none);
+            lincomb(n, k, 1, b->hist, d + 1, b->hsum, NULL, NULL, NULL, NULL);
             for (int64_t i = 0; i < n; ++i) b->ypred[i] = b->hist[0][i] + h * b->yp0[i];
             kappa = 0.5;
         }
