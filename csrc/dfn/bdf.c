@@ -89,7 +89,7 @@ struct bc_dfn_bdf {
     int nsame;             /* accepted steps since the order last changed */
     double h;              /* next step size [s] */
     double *del, *res;     /* Newton correction and right-hand side */
-    double *yp0, *y, *yp, *ypred, *ylow, *hsum, *ewt, *mask, *ones, *w1, *w2, *w3, *jval, *ytmp;
+    double *yp0, *y, *yp, *ypred, *ylow, *hsum, *ewt, *mask, *w1, *w2, *w3, *jval, *ytmp;
     int64_t ndiff;
     double *jsave;         /* dF/dy where it was last computed (full CSC values) */
     int jvalid;            /* jsave holds one */
@@ -109,7 +109,7 @@ void bc_dfn_bdf_free(bc_dfn_bdf *b)
     for (int j = 0; j < BDF_NH; ++j) free(b->hist[j]);
     for (int j = 0; j < 2; ++j) bdf_lin_free(&b->lin[j]);
     bc_dfn_cplan_free(&b->plan);
-    double *arr[] = { b->del, b->res, b->yp0, b->y, b->yp, b->ypred, b->ylow, b->hsum, b->ewt, b->mask, b->ones,
+    double *arr[] = { b->del, b->res, b->yp0, b->y, b->yp, b->ypred, b->ylow, b->hsum, b->ewt, b->mask,
                       b->w1, b->w2, b->w3, b->jval, b->ytmp, b->jsave, b->mcoef };
     for (size_t j = 0; j < sizeof arr / sizeof arr[0]; ++j) free(arr[j]);
     free(b->mpos);
@@ -127,7 +127,7 @@ int bc_dfn_bdf_new(const bc_dfn_sim *s, bc_dfn_bdf **out, bc_err *err)
     int ok = 1;
     for (int j = 0; j < BDF_NH; ++j) ok &= (b->hist[j] = (double *)malloc(sz)) != NULL;
     double **arr[] = { &b->del, &b->res, &b->yp0, &b->y, &b->yp, &b->ypred, &b->ylow, &b->hsum, &b->ewt, &b->mask,
-                       &b->ones, &b->w1, &b->w2, &b->w3, &b->ytmp };
+                       &b->w1, &b->w2, &b->w3, &b->ytmp };
     for (size_t j = 0; j < sizeof arr / sizeof arr[0]; ++j) ok &= (*arr[j] = (double *)malloc(sz)) != NULL;
     const size_t nnz = (size_t)(s->csc.nnz > 0 ? s->csc.nnz : 1);
     b->jval = (double *)malloc(nnz * sizeof(double));
@@ -151,10 +151,7 @@ int bc_dfn_bdf_new(const bc_dfn_sim *s, bc_dfn_bdf **out, bc_err *err)
         return err->status;
     }
     bc_dfn_diff_id(&s->m, b->mask);
-    for (int64_t i = 0; i < n; ++i) {
-        b->ndiff += b->mask[i] != 0.0;
-        b->ones[i] = 1.0;
-    }
+    for (int64_t i = 0; i < n; ++i) b->ndiff += b->mask[i] != 0.0;
     *out = b;
     return BC_OK;
 }
@@ -179,6 +176,36 @@ static double wrms_diff2(const double *a, const double *c, const double *w, cons
         s[0] += q * q;
     }
     return sqrt(((s[0] + s[1]) + (s[2] + s[3])) / (double)(count > 0 ? count : 1));
+}
+
+/* The RMS norms of (y - a) w and, where c is not NULL, (y - c) w over all n components, in one pass. */
+static void wrms_pair(const double *y, const double *a, const double *c, const double *w, int64_t n, double *na,
+                      double *nc)
+{
+    double sa[4] = { 0.0, 0.0, 0.0, 0.0 }, sc[4] = { 0.0, 0.0, 0.0, 0.0 };
+    int64_t i = 0;
+    if (c == NULL) {
+        for (; i + 4 <= n; i += 4)
+            for (int l = 0; l < 4; ++l) {
+                double q = (y[i + l] - a[i + l]) * w[i + l];
+                sa[l] += q * q;
+            }
+    } else {
+        for (; i + 4 <= n; i += 4)
+            for (int l = 0; l < 4; ++l) {
+                double q = (y[i + l] - a[i + l]) * w[i + l], r = (y[i + l] - c[i + l]) * w[i + l];
+                sa[l] += q * q;
+                sc[l] += r * r;
+            }
+    }
+    for (; i < n; ++i) {
+        double q = (y[i] - a[i]) * w[i], r = c ? (y[i] - c[i]) * w[i] : 0.0;
+        sa[0] += q * q;
+        sc[0] += r * r;
+    }
+    const double inv = 1.0 / (double)(n > 0 ? n : 1);
+    *na = sqrt(((sa[0] + sa[1]) + (sa[2] + sa[3])) * inv);
+    *nc = c ? sqrt(((sc[0] + sc[1]) + (sc[2] + sc[3])) * inv) : INFINITY;
 }
 
 static void set_ewt(const bc_dfn_sim *s, bc_dfn_bdf *b, const double *y)
@@ -605,12 +632,12 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         lagrange_d0(x, k + 1, d);
         const double c0 = d[0];
         double kappa;
-        int taylor = b->nh < k + 1;
+        int taylor = b->nh < k + 1, low = 0;
         if (!taylor) {  /* the predictor and the history part of y' in one pass */
             double w[BDF_NH], wl[BDF_NH];
             lagrange(b->th, k + 1, t1, w);
             /* and the order k - 1 predictor where the order may be lowered after the step */
-            const int low = b->nsame >= k && k >= 2;
+            low = b->nsame >= k && k >= 2;
             if (low) lagrange(b->th, k, t1, wl);
             lincomb(n, k + 1, low ? 3 : 2, b->hist, w, b->ypred, d + 1, b->hsum, wl, b->ylow);
             kappa = BDF_ESAFE * bdf_C[k] / (1.0 + bdf_C[k]);
@@ -656,8 +683,13 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         }
         /* all components once the predictor is a polynomial (as IDA); the Taylor predictor of the
          * first step after a reset has no derivative for the algebraic ones */
-        double E = taylor ? kappa * wrms_diff2(b->y, b->ypred, b->ewt, b->mask, n, b->ndiff)
-                          : kappa * wrms_diff2(b->y, b->ypred, b->ewt, b->ones, n, n);
+        double E, elow = INFINITY;  /* elow: ||y - (order k-1 predictor)||, for the order decision */
+        if (taylor) {
+            E = kappa * wrms_diff2(b->y, b->ypred, b->ewt, b->mask, n, b->ndiff);
+        } else {
+            wrms_pair(b->y, b->ypred, low ? b->ylow : NULL, b->ewt, n, &E, &elow);
+            E *= kappa;
+        }
         if (!(E <= 1.0)) {
             s->stats[4] += 1;
             ++nef;
@@ -679,7 +711,7 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         if (b->nh >= k + 1 && b->nsame >= k) {
             double Ekm1 = INFINITY;
             if (k >= 2) {
-                Ekm1 = bdf_C[k - 1] * wrms_diff2(b->y, b->ylow, b->ewt, b->ones, n, n);
+                Ekm1 = bdf_C[k - 1] * elow;
             }
             if (k >= 2 && Ekm1 <= Ek) {
                 knew = k - 1;

@@ -23,6 +23,7 @@ void bdf_lin_free(bdf_lin *L)
     bc_dfn_cnum_free(&L->num);
     free(L->rs);
     free(L->cs);
+    free(L->qs);
     memset(L, 0, sizeof *L);
 }
 
@@ -38,7 +39,8 @@ int bdf_lin_init(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, bc_e
     L->vx = N_VNew_Serial((sunindextype)n, s->ctx);
     L->rs = (double *)malloc((size_t)n * sizeof(double));
     L->cs = (double *)malloc((size_t)n * sizeof(double));
-    int ok = L->vb && L->vx && L->rs && L->cs && (!L->cond || bc_dfn_cnum_alloc(plan, &L->num) == 0);
+    L->qs = (double *)malloc((size_t)(nnz > 0 ? nnz : 1) * sizeof(double));
+    int ok = L->vb && L->vx && L->rs && L->cs && L->qs && (!L->cond || bc_dfn_cnum_alloc(plan, &L->num) == 0);
     if (ok && s->linsol == BC_DFN_LS_BAND) {
         int64_t mu, ml;
         bc_dfn_bandwidths(&s->m, &mu, &ml);
@@ -65,14 +67,14 @@ int bdf_lin_init(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, bc_e
     return BC_OK;
 }
 
-/* Row, then column equilibration of a CSC matrix in place (rs, cs: the factors applied); with
- * reuse, the factors rs, cs given are applied instead. */
+/* Row, then column equilibration of a CSC matrix in place (rs, cs: the factors applied; qs[q] their
+ * product for entry q); with reuse, the products qs of the last call are applied instead. */
 static void equilibrate(const sunindextype *colptr, const sunindextype *rowval, int64_t ncol, double *val,
-                        double *rs, double *cs, int reuse)
+                        double *rs, double *cs, double *qs, int reuse)
 {
+    const int64_t nnz = colptr[ncol];
     if (reuse) {
-        for (int64_t j = 0; j < ncol; ++j)
-            for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) val[q] *= rs[rowval[q]] * cs[j];
+        for (int64_t q = 0; q < nnz; ++q) val[q] *= qs[q];
         return;
     }
     for (int64_t i = 0; i < ncol; ++i) rs[i] = 0.0;
@@ -89,7 +91,10 @@ static void equilibrate(const sunindextype *colptr, const sunindextype *rowval, 
             if (fabs(val[q]) > cm) cm = fabs(val[q]);
         }
         cs[j] = cm > 0.0 ? 1.0 / cm : 1.0;
-        for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) val[q] *= cs[j];
+        for (sunindextype q = colptr[j]; q < colptr[j + 1]; ++q) {
+            val[q] *= cs[j];
+            qs[q] = rs[rowval[q]] * cs[j];
+        }
     }
 }
 
@@ -101,9 +106,9 @@ int bdf_lin_factor(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, do
         if (bc_dfn_condense(plan, val, &L->num) != 0) return 1;
         double *rv = SUNSparseMatrix_Data(L->A);
         memcpy(rv, L->num.val, (size_t)plan->nnz * sizeof(double));
-        equilibrate(plan->colptr, plan->rowval, plan->nr, rv, L->rs, L->cs, reuse);
+        equilibrate(plan->colptr, plan->rowval, plan->nr, rv, L->rs, L->cs, L->qs, reuse);
     } else {
-        equilibrate(s->csc.colptr, s->csc.rowval, s->csc.n, val, L->rs, L->cs, reuse);
+        equilibrate(s->csc.colptr, s->csc.rowval, s->csc.n, val, L->rs, L->cs, L->qs, reuse);
         if (s->linsol == BC_DFN_LS_BAND) {
             SUNMatZero(L->A);
             for (int64_t j = 0; j < s->csc.n; ++j) {

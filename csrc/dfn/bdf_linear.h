@@ -21,6 +21,7 @@ typedef struct bdf_lin {
     int cond;              /* condensed: num holds the particle factors */
     bc_dfn_cnum num;
     double *rs, *cs;       /* row and column equilibration factors */
+    double *qs;            /* their product per matrix entry */
     double cjJ;            /* c0 of the factorised matrix (0: none) */
     double ss;             /* Newton rate memory (IDA's ss) */
 } bdf_lin;

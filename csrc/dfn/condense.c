@@ -251,13 +251,15 @@ nomem:
 int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
 {
     const int C = p->maxc;
-    memset(num->val, 0, (size_t)p->nnz * sizeof(double));
-    for (int64_t e = 0; e < p->nrr; ++e) num->val[p->rr_red[e]] += fv[p->rr_full[e]];
+    double *restrict val = num->val;
+    const int64_t *restrict rr_red = p->rr_red, *restrict rr_full = p->rr_full;
+    memset(val, 0, (size_t)p->nnz * sizeof(double));
+    for (int64_t e = 0; e < p->nrr; ++e) val[rr_red[e]] += fv[rr_full[e]];
     /* factor the tridiagonal blocks (td = 1 / pivot, tu = modified super-diagonal), shell by shell
      * over all particles of a run at once: each particle's pivots are a chain of dependent
      * divisions, interleaved the chains overlap */
     const int64_t *p0 = p->p0, *qlo = p->qlo, *qdi = p->qdi, *qup = p->qup;
-    double *tl = num->tl, *td = num->td, *tu = num->tu;
+    double *restrict tl = num->tl, *restrict td = num->td, *restrict tu = num->tu;
     for (int g = 0; g < p->ngrp; ++g) {
         const int k0 = p->grp[g], k1 = p->grp[g + 1], nk = p->pn[k0];
         for (int k = k0; k < k1; ++k) {
@@ -284,16 +286,18 @@ int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
         const int nk = p->pn[k];
         /* A_PR = e_N c^T (N the outer shell): c by column slot; its Schur fill needs only
          * (A_PP^-1 e_N)_N, which is the last inverse pivot td_N */
-        double *cv = num->cv + (int64_t)k * C;
+        double *restrict cv = num->cv + (int64_t)k * C;
         memset(cv, 0, (size_t)C * sizeof(double));
         for (int64_t e = p->prent_ptr[k]; e < p->prent_ptr[k + 1]; ++e) cv[p->prent_slot[e]] += fv[p->prent_q[e]];
-        const double zN = num->td[a + nk - 1];
+        const double zN = td[a + nk - 1];
         /* Schur fill: S[r, c_m] -= A_RP[r, N] zN c_m */
+        const int nc = p->ncol[k];
         for (int64_t e = p->rpent_ptr[k]; e < p->rpent_ptr[k + 1]; ++e) {
             double v = fv[p->rpent_q[e]];
             num->rpval[e] = v;
             const double vz = v * zN;
-            for (int s2 = 0; s2 < p->ncol[k]; ++s2) num->val[p->rpent_fill[e * C + s2]] -= vz * cv[s2];
+            const int64_t *fill = p->rpent_fill + e * C;
+            for (int s2 = 0; s2 < nc; ++s2) val[fill[s2]] -= vz * cv[s2];
         }
     }
     return 0;
