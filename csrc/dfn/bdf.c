@@ -568,9 +568,10 @@ static int reset(bc_dfn_sim *s, bc_dfn_bdf *b, double tnext, bc_err *err)
     set_ewt(s, b, y);
     /* forget the steps' matrix: a run from a given state and input then does not depend on what
      * ran before (snapshot/restore replays exactly); the first step's is factorised from the dF/dy
-     * the initialisation just computed, and its rate measured afresh */
+     * the initialisation just computed, so the rate the initialisation measured with it carries
+     * over (as to a refactorisation) */
     b->lin[0].cjJ = 0.0;
-    b->lin[0].ss = 20.0;
+    b->lin[0].ss = fmax(b->lin[1].ss, BDF_SSREF);
     double ypn = wrms_diff2(b->yp0, NULL, b->ewt, b->mask, b->n, b->ndiff);
     double span = tnext - s->t;
     double h0 = ypn > 0.0 ? BDF_H0FAC / ypn : span;
