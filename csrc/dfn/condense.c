@@ -26,6 +26,7 @@ void bc_dfn_cnum_free(bc_dfn_cnum *num)
     free(num->rpval);
     free(num->val);
     free(num->w);
+    free(num->gshared);
     memset(num, 0, sizeof *num);
 }
 
@@ -40,7 +41,8 @@ int bc_dfn_cnum_alloc(const bc_dfn_cplan *p, bc_dfn_cnum *num)
     num->rpval = (double *)calloc((size_t)(p->rpent_ptr[p->npart] > 0 ? p->rpent_ptr[p->npart] : 1), sizeof(double));
     num->val = (double *)calloc((size_t)(p->nnz > 0 ? p->nnz : 1), sizeof(double));
     num->w = (double *)calloc(n, sizeof(double));
-    if (!num->tl || !num->td || !num->tu || !num->cv || !num->rpval || !num->val || !num->w) {
+    num->gshared = (int *)calloc((size_t)(p->ngrp > 0 ? p->ngrp : 1), sizeof(int));
+    if (!num->tl || !num->td || !num->tu || !num->cv || !num->rpval || !num->val || !num->w || !num->gshared) {
         bc_dfn_cnum_free(num);
         return -1;
     }
@@ -159,7 +161,7 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
     }
     p->ngrp = 0;
     for (int pk = 0; pk < p->npart; ++pk)
-        if (pk == 0 || p->pn[pk] != p->pn[pk - 1]) p->grp[p->ngrp++] = pk;
+        if (pk == 0 || p->pn[pk] != p->pn[pk - 1] || pk == m->nn) p->grp[p->ngrp++] = pk;  /* and per electrode */
     p->grp[p->ngrp] = p->npart;
     for (int pk = 0; pk < p->npart; ++pk) {
         p->prent_ptr[pk + 1] = p->prent_ptr[pk] + prcount[pk + 1];
@@ -255,14 +257,26 @@ int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
     const int64_t *restrict rr_red = p->rr_red, *restrict rr_full = p->rr_full;
     memset(val, 0, (size_t)p->nnz * sizeof(double));
     for (int64_t e = 0; e < p->nrr; ++e) val[rr_red[e]] += fv[rr_full[e]];
-    /* factor the tridiagonal blocks (td = 1 / pivot, tu = modified super-diagonal), shell by shell
-     * over all particles of a run at once: each particle's pivots are a chain of dependent
-     * divisions, interleaved the chains overlap */
+    /* factor the tridiagonal blocks (td = 1 / pivot, tu = modified super-diagonal).  Where all
+     * particles of a run have the same block (constant diffusivity: the usual case) it is factored
+     * once and copied, and the sweeps read one set of coefficients (num->gshared); otherwise shell
+     * by shell over the run's particles at once (each particle's pivots are a chain of dependent
+     * divisions; interleaved, the chains overlap) */
     const int64_t *p0 = p->p0, *qlo = p->qlo, *qdi = p->qdi, *qup = p->qup;
     double *restrict tl = num->tl, *restrict td = num->td, *restrict tu = num->tu;
     for (int g = 0; g < p->ngrp; ++g) {
         const int k0 = p->grp[g], k1 = p->grp[g + 1], nk = p->pn[k0];
-        for (int k = k0; k < k1; ++k) {
+        int shared = 1;
+        for (int k = k0 + 1; k < k1 && shared; ++k)
+            for (int i = 0; i < nk && shared; ++i) {
+                const int64_t q = p0[k] + i, q0 = p0[k0] + i;
+                shared = fv[qdi[q]] == fv[qdi[q0]] &&
+                         (qlo[q] >= 0 ? fv[qlo[q]] : 0.0) == (qlo[q0] >= 0 ? fv[qlo[q0]] : 0.0) &&
+                         (qup[q] >= 0 ? fv[qup[q]] : 0.0) == (qup[q0] >= 0 ? fv[qup[q0]] : 0.0);
+            }
+        num->gshared[g] = shared;
+        const int kend = shared ? k0 + 1 : k1;  /* the particles factored */
+        for (int k = k0; k < kend; ++k) {
             const int64_t a = p0[k];
             const double piv = fv[qdi[a]];
             if (piv == 0.0) return 1;
@@ -270,7 +284,7 @@ int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
             tl[a] = 0.0;
         }
         for (int i = 1; i < nk; ++i)
-            for (int k = k0; k < k1; ++k) {
+            for (int k = k0; k < kend; ++k) {
                 const int64_t q = p0[k] + i;
                 tu[q - 1] = (qup[q - 1] >= 0 ? fv[qup[q - 1]] : 0.0) * td[q - 1];
                 const double lo = qlo[q] >= 0 ? fv[qlo[q]] : 0.0;
@@ -279,7 +293,12 @@ int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
                 tl[q] = lo;
                 td[q] = 1.0 / piv;
             }
-        for (int k = k0; k < k1; ++k) tu[p0[k] + nk - 1] = 0.0;
+        for (int k = k0; k < kend; ++k) tu[p0[k] + nk - 1] = 0.0;
+        for (int k = kend; k < k1; ++k) {
+            memcpy(tl + p0[k], tl + p0[k0], (size_t)nk * sizeof(double));
+            memcpy(td + p0[k], td + p0[k0], (size_t)nk * sizeof(double));
+            memcpy(tu + p0[k], tu + p0[k0], (size_t)nk * sizeof(double));
+        }
     }
     for (int k = 0; k < p->npart; ++k) {
         const int64_t a = p0[k];
@@ -314,6 +333,18 @@ void bc_dfn_condense_rhs(const bc_dfn_cplan *p, bc_dfn_cnum *num, const double *
     for (int g = 0; g < p->ngrp; ++g) {
         const int k0 = p->grp[g], k1 = p->grp[g + 1], nk = p->pn[k0];
         const int64_t *p0 = p->p0;
+        if (num->gshared[g]) {  /* one set of coefficients for the run */
+            const int64_t a0 = p0[k0];
+            for (int k = k0; k < k1; ++k) w[p0[k]] = b[p0[k]] * td[a0];
+            for (int i = 1; i < nk; ++i) {
+                const double li = tl[a0 + i], di = td[a0 + i];
+                for (int k = k0; k < k1; ++k) {
+                    const int64_t q = p0[k] + i;
+                    w[q] = (b[q] - li * w[q - 1]) * di;
+                }
+            }
+            continue;
+        }
         for (int k = k0; k < k1; ++k) w[p0[k]] = b[p0[k]] * td[p0[k]];
         for (int i = 1; i < nk; ++i)
             for (int k = k0; k < k1; ++k) {
@@ -344,6 +375,17 @@ void bc_dfn_expand(const bc_dfn_cplan *p, const bc_dfn_cnum *num, const double *
     }
     for (int g = 0; g < p->ngrp; ++g) {
         const int k0 = p->grp[g], k1 = p->grp[g + 1], nk = p->pn[k0];
+        if (num->gshared[g]) {
+            const int64_t a0 = p0[k0];
+            for (int i = nk - 2; i >= 0; --i) {
+                const double ui = tu[a0 + i];
+                for (int k = k0; k < k1; ++k) {
+                    const int64_t q = p0[k] + i;
+                    x[q] = w[q] - ui * x[q + 1];
+                }
+            }
+            continue;
+        }
         for (int i = nk - 2; i >= 0; --i)
             for (int k = k0; k < k1; ++k) {
                 const int64_t q = p0[k] + i;

@@ -39,7 +39,7 @@ typedef struct bc_dfn_cplan {
     int npart;
     int64_t *p0;                   /* first shell (full index) of particle k */
     int *pn;                       /* shells of particle k */
-    int ngrp;                      /* runs of consecutive particles with equal pn */
+    int ngrp;                      /* runs of consecutive particles of one electrode with equal pn */
     int *grp;                      /* particles grp[g] .. grp[g+1]-1 form run g (ngrp + 1 entries) */
     /* reduced CSC pattern */
     sunindextype *colptr, *rowval;
@@ -68,6 +68,7 @@ typedef struct bc_dfn_cnum {
     double *rpval;                 /* A_RP values per entry */
     double *val;                   /* reduced CSC values (before equilibration) */
     double *w;                     /* work, length n */
+    int *gshared;                  /* per run of particles: all have the same block (one set of sweep coefficients) */
 } bc_dfn_cnum;
 
 /* Build the plan from the full pattern; BC_OK with plan->npart = 0 means "structure not as
