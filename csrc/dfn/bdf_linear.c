@@ -21,6 +21,7 @@ void bdf_lin_free(bdf_lin *L)
     if (L->vb) N_VDestroy(L->vb);
     if (L->vx) N_VDestroy(L->vx);
     bc_dfn_cnum_free(&L->num);
+    bc_klu_fast_free(&L->kf);
     free(L->rs);
     free(L->cs);
     free(L->qs);
@@ -54,6 +55,7 @@ int bdf_lin_init(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, bc_e
             memcpy(SUNSparseMatrix_IndexValues(L->A), rowval, (size_t)nnz * sizeof(sunindextype));
         }
         L->LS = L->A ? SUNLinSol_KLU(L->vb, L->A, s->ctx) : NULL;
+        if (L->LS && bc_klu_fast_alloc(&L->kf, n) != 0) ok = 0;
         /* no scaling (and no check) inside KLU: the matrix comes equilibrated (bdf_lin_factor) */
         if (L->LS) SUNLinSol_KLUGetCommon(L->LS)->scale = -1;
 #else
@@ -98,6 +100,33 @@ static void equilibrate(const sunindextype *colptr, const sunindextype *rowval, 
     }
 }
 
+/* The in-place solve against SUNDIALS' KLU solve on one right-hand side: a layout of the factors
+ * other than the one klu_fast.c reads gives an O(1) difference, round-off ~1e-12. */
+static void fast_check(bdf_lin *L)
+{
+    const int64_t m = L->kf.n;
+    double *bb = N_VGetArrayPointer(L->vb), *xx = N_VGetArrayPointer(L->vx);
+    double *b0 = (double *)malloc((size_t)(m > 0 ? m : 1) * sizeof(double));
+    double *xf = (double *)malloc((size_t)(m > 0 ? m : 1) * sizeof(double));
+    L->kf.state = -1;
+    if (b0 && xf) {
+        for (int64_t i = 0; i < m; ++i) b0[i] = 1.0 + 0.5 * sin(1.7 * (double)i);
+        bc_klu_fast_solve(&L->kf, b0, L->rs, L->cs, xf);
+        for (int64_t i = 0; i < m; ++i) bb[i] = b0[i] * L->rs[i];
+        if (SUNLinSolSolve(L->LS, L->A, L->vx, L->vb, 0.0) == 0) {
+            double dmax = 0.0, xmax = 0.0;
+            for (int64_t i = 0; i < m; ++i) {
+                double xr = xx[i] * L->cs[i];
+                dmax = fmax(dmax, fabs(xf[i] - xr));
+                xmax = fmax(xmax, fabs(xr));
+            }
+            if (dmax <= 1e-8 * xmax && xmax > 0.0) L->kf.state = 1;
+        }
+    }
+    free(b0);
+    free(xf);
+}
+
 int bdf_lin_factor(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, double *val, double c0, int reuse)
 {
     reuse = reuse && L->cjJ != 0.0;  /* factors exist */
@@ -121,6 +150,8 @@ int bdf_lin_factor(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, do
         }
     }
     if (SUNLinSolSetup(L->LS, L->A) != 0) return 1;  /* singular: the caller cuts the step */
+    bc_klu_fast_load(&L->kf, L->LS);
+    if (L->kf.ready && L->kf.state == 0) fast_check(L);
     L->cjJ = c0;
     L->ss = 20.0;
     return 0;
@@ -132,9 +163,13 @@ int bdf_lin_solve(bdf_lin *L, const bc_dfn_cplan *plan, const double *res, doubl
     const int64_t m = N_VGetLength(L->vb);
     if (L->cond) bc_dfn_condense_rhs(plan, &L->num, res, bb);
     else memcpy(bb, res, (size_t)m * sizeof(double));
-    for (int64_t i = 0; i < m; ++i) bb[i] *= L->rs[i];
-    if (SUNLinSolSolve(L->LS, L->A, L->vx, L->vb, 0.0) != 0) return 1;
-    for (int64_t i = 0; i < m; ++i) xx[i] *= L->cs[i];
+    if (L->kf.ready && L->kf.state == 1) {
+        bc_klu_fast_solve(&L->kf, bb, L->rs, L->cs, xx);
+    } else {
+        for (int64_t i = 0; i < m; ++i) bb[i] *= L->rs[i];
+        if (SUNLinSolSolve(L->LS, L->A, L->vx, L->vb, 0.0) != 0) return 1;
+        for (int64_t i = 0; i < m; ++i) xx[i] *= L->cs[i];
+    }
     if (L->cond) bc_dfn_expand(plan, &L->num, xx, del);
     else memcpy(del, xx, (size_t)m * sizeof(double));
     return 0;

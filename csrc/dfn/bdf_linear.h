@@ -12,6 +12,7 @@
 #define BC_DFN_BDF_LINEAR_H
 
 #include "condense.h"
+#include "klu_fast.h"
 #include "dfn_sim_impl.h"
 
 typedef struct bdf_lin {
@@ -22,6 +23,7 @@ typedef struct bdf_lin {
     bc_dfn_cnum num;
     double *rs, *cs;       /* row and column equilibration factors */
     double *qs;            /* their product per matrix entry */
+    bc_klu_fast kf;        /* KLU's factors read in place for the solves (klu_fast.h) */
     double cjJ;            /* c0 of the factorised matrix (0: none) */
     double ss;             /* Newton rate memory (IDA's ss) */
 } bdf_lin;

@@ -10,7 +10,7 @@
 
 void bc_dfn_cplan_free(bc_dfn_cplan *p)
 {
-    void *arr[] = { p->red, p->rinv, p->p0, p->pn, p->grp, p->colptr, p->rowval, p->qmap, p->rr_full, p->rr_red,
+    void *arr[] = { p->red, p->rinv, p->p0, p->pn, p->grp, p->bstart, p->glen, p->gcmp, p->colptr, p->rowval, p->qmap, p->rr_full, p->rr_red,
                     p->qlo, p->qdi, p->qup, p->ncol, p->colr, p->prent_ptr, p->prent_shell, p->prent_slot,
                     p->prent_q, p->rpent_ptr, p->rpent_row, p->rpent_shell, p->rpent_q, p->rpent_fill };
     for (size_t k = 0; k < sizeof arr / sizeof arr[0]; ++k) free(arr[k]);
@@ -163,6 +163,26 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
     for (int pk = 0; pk < p->npart; ++pk)
         if (pk == 0 || p->pn[pk] != p->pn[pk - 1] || pk == m->nn) p->grp[p->ngrp++] = pk;  /* and per electrode */
     p->grp[p->ngrp] = p->npart;
+    /* per particle, the CSC values of its shells' columns but the outer one (only block entries:
+     * A_RP sits in the outer shell's column) as one range from bstart; a run's blocks can be
+     * compared as ranges (of glen values) where their row patterns agree (gcmp) */
+    p->bstart = (int64_t *)malloc((size_t)(p->npart > 0 ? p->npart : 1) * sizeof(int64_t));
+    p->glen = (int64_t *)malloc((size_t)(p->ngrp > 0 ? p->ngrp : 1) * sizeof(int64_t));
+    p->gcmp = (int *)malloc((size_t)(p->ngrp > 0 ? p->ngrp : 1) * sizeof(int));
+    if (!p->bstart || !p->glen || !p->gcmp) goto nomem;
+    for (int g = 0; g < p->ngrp; ++g) {
+        const int k0 = p->grp[g], nk = p->pn[k0];
+        const int64_t a0 = p->p0[k0];
+        p->glen[g] = csc->colptr[a0 + nk - 1] - csc->colptr[a0];
+        p->gcmp[g] = 1;
+        for (int pk = k0; pk < p->grp[g + 1]; ++pk) {
+            const int64_t a = p->p0[pk];
+            p->bstart[pk] = csc->colptr[a];
+            if (csc->colptr[a + nk - 1] - csc->colptr[a] != p->glen[g]) p->gcmp[g] = 0;
+            for (int64_t e = 0; e < p->glen[g] && p->gcmp[g]; ++e)
+                if (csc->rowval[p->bstart[pk] + e] - a != csc->rowval[csc->colptr[a0] + e] - a0) p->gcmp[g] = 0;
+        }
+    }
     for (int pk = 0; pk < p->npart; ++pk) {
         p->prent_ptr[pk + 1] = p->prent_ptr[pk] + prcount[pk + 1];
         p->rpent_ptr[pk + 1] = p->rpent_ptr[pk] + rpcount[pk + 1];
@@ -266,14 +286,16 @@ int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
     double *restrict tl = num->tl, *restrict td = num->td, *restrict tu = num->tu;
     for (int g = 0; g < p->ngrp; ++g) {
         const int k0 = p->grp[g], k1 = p->grp[g + 1], nk = p->pn[k0];
-        int shared = 1;
-        for (int k = k0 + 1; k < k1 && shared; ++k)
-            for (int i = 0; i < nk && shared; ++i) {
-                const int64_t q = p0[k] + i, q0 = p0[k0] + i;
-                shared = fv[qdi[q]] == fv[qdi[q0]] &&
-                         (qlo[q] >= 0 ? fv[qlo[q]] : 0.0) == (qlo[q0] >= 0 ? fv[qlo[q0]] : 0.0) &&
-                         (qup[q] >= 0 ? fv[qup[q]] : 0.0) == (qup[q0] >= 0 ? fv[qup[q0]] : 0.0);
-            }
+        /* equal blocks: the shells' columns but the outer one as a range, then the block's two
+         * entries in the outer shell's column (which also holds A_RP): (N-1, N) and (N, N) */
+        int shared = p->gcmp[g];
+        const int64_t N0 = p0[k0] + nk - 1;
+        const double up0 = nk > 1 && qup[N0 - 1] >= 0 ? fv[qup[N0 - 1]] : 0.0, di0 = fv[qdi[N0]];
+        for (int k = k0 + 1; k < k1 && shared; ++k) {
+            const int64_t N = p0[k] + nk - 1;
+            shared = memcmp(fv + p->bstart[k], fv + p->bstart[k0], (size_t)p->glen[g] * sizeof(double)) == 0 &&
+                     (nk > 1 && qup[N - 1] >= 0 ? fv[qup[N - 1]] : 0.0) == up0 && fv[qdi[N]] == di0;
+        }
         num->gshared[g] = shared;
         const int kend = shared ? k0 + 1 : k1;  /* the particles factored */
         for (int k = k0; k < kend; ++k) {

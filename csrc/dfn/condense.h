@@ -41,6 +41,9 @@ typedef struct bc_dfn_cplan {
     int *pn;                       /* shells of particle k */
     int ngrp;                      /* runs of consecutive particles of one electrode with equal pn */
     int *grp;                      /* particles grp[g] .. grp[g+1]-1 form run g (ngrp + 1 entries) */
+    int64_t *bstart;               /* per particle: CSC position where its shells' columns start */
+    int64_t *glen;                 /* per run: values in its particles' shell columns but the outer one */
+    int *gcmp;                     /* per run: the blocks' row patterns agree (values comparable as ranges) */
     /* reduced CSC pattern */
     sunindextype *colptr, *rowval;
     int64_t nnz;

@@ -1,0 +1,43 @@
+/*
+ * klu_fast.h -- solves with KLU's factors read in place, for the BDF's condensed iteration matrix.
+ *
+ * KLU's own solve divides by U's diagonal once per row, and those divisions are a chain of
+ * dependent operations: on the DFN's condensed system (221 unknowns, one BTF block) the U solve
+ * took twice the L solve.  Here the inverse diagonal is formed once per factorisation and the two
+ * triangular solves are klu_solve's loops with a multiplication instead; the row and column
+ * equilibration factors of bdf_linear.c are applied in the permutation passes.
+ *
+ * The factors are read in KLU's documented-in-source layout (klu_internal.h: each column of L and U
+ * packed in Numeric->LUbx as its row indices, then its values; unchanged since KLU 1.0).  It is
+ * used only for one BTF block without KLU's own scaling, and only after a solve on the first
+ * factorisation agreed with klu_solve (bdf_linear.c); otherwise SUNDIALS' KLU solve is used.
+ */
+#ifndef BC_DFN_KLU_FAST_H
+#define BC_DFN_KLU_FAST_H
+
+#include <stdint.h>
+
+#include <sundials/sundials_linearsolver.h>
+#include <sundials/sundials_types.h>
+
+typedef struct bc_klu_fast {
+    int state;          /* 0 not yet checked against klu_solve, 1 checked, -1 not usable */
+    int ready;          /* the current factorisation is loaded */
+    int64_t n;
+    double *rud, *x;    /* inverse of U's diagonal; permuted work vector */
+    const sunindextype *P, *Q, *Lip, *Llen, *Uip, *Ulen;
+    const double *LU;
+} bc_klu_fast;
+
+/* 0 ok, -1 out of memory. */
+int bc_klu_fast_alloc(bc_klu_fast *f, int64_t n);
+void bc_klu_fast_free(bc_klu_fast *f);
+
+/* After each successful SUNLinSolSetup of the KLU solver LS: load its factors (f->ready) if they
+ * have the supported shape (one block, no KLU scaling, order n). */
+void bc_klu_fast_load(bc_klu_fast *f, SUNLinearSolver LS);
+
+/* x = cs .* (A^-1 (rs .* b)) from the loaded factors; b and x of length n, not aliased. */
+void bc_klu_fast_solve(const bc_klu_fast *f, const double *b, const double *rs, const double *cs, double *x);
+
+#endif /* BC_DFN_KLU_FAST_H */
