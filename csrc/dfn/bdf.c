@@ -245,15 +245,41 @@ static void lagrange_d0(const double *x, int m, double *d)
 }
 
 /*
- * o1 = sum_{j<m} w1[j] v[j] and, in the same pass, for nout >= 2 (3) o2 (o3) = the same sum with
- * w2 (w3) over the first m - 1 vectors.  m and nout are compile-time constants in each instance
- * (the switch below), so that the loop over j unrolls and the one over i vectorises: the history
- * passes (predictor, y' history sum, order estimate) were a sixth of a 1C discharge with m a
- * run-time bound and one pass each.  The sums run in the order of j.
+ * out = sum_{j<m} w[j] v[j], with m a compile-time constant in each instance (the switch below), so
+ * that the loop over j unrolls and the one over i vectorises (with m a run-time bound the history
+ * passes were a sixth of a 1C discharge).  The sum runs in the order of j.
  */
-static inline void lincomb_m(int64_t n, const int m, const int nout, double *const *v, const double *w1,
-                             double *restrict o1, const double *w2, double *restrict o2, const double *w3,
-                             double *restrict o3)
+static inline void lincomb_m(int64_t n, const int m, double *const *v, const double *w, double *restrict out)
+{
+    const double *p[BDF_NH];
+    for (int j = 0; j < m; ++j) p[j] = v[j];
+    for (int64_t i = 0; i < n; ++i) {
+        double a = 0.0;
+        for (int j = 0; j < m; ++j) a += w[j] * p[j][i];
+        out[i] = a;
+    }
+}
+
+static void lincomb(int64_t n, int m, double *const *v, const double *w, double *out)
+{
+    switch (m) {
+    case 1: lincomb_m(n, 1, v, w, out); break;
+    case 2: lincomb_m(n, 2, v, w, out); break;
+    case 3: lincomb_m(n, 3, v, w, out); break;
+    case 4: lincomb_m(n, 4, v, w, out); break;
+    default: lincomb_m(n, BDF_NH, v, w, out); break;
+    }
+}
+
+/*
+ * The predictor pass of a step at order m - 1: ypred (and the Newton start y) = sum_{j<m} w[j] h_j,
+ * hsum = sum_{j<m-1} d[j] h_j, the start's y' = c0 y + hsum, and with low the order m - 2 predictor
+ * ylow = sum_{j<m-1} wl[j] h_j: one pass over the history instead of four (m, low compile-time
+ * constants per instance, as lincomb).
+ */
+static inline void predict_m(int64_t n, const int m, const int low, double *const *v, const double *w,
+                             const double *d, const double *wl, double c0, double *restrict ypred,
+                             double *restrict y, double *restrict yp, double *restrict hsum, double *restrict ylow)
 {
     const double *p[BDF_NH];
     for (int j = 0; j < m; ++j) p[j] = v[j];
@@ -261,42 +287,42 @@ static inline void lincomb_m(int64_t n, const int m, const int nout, double *con
         double a = 0.0, b = 0.0, c = 0.0;
         for (int j = 0; j < m; ++j) {
             const double x = p[j][i];
-            a += w1[j] * x;
-            if (nout >= 2 && j < m - 1) b += w2[j] * x;
-            if (nout >= 3 && j < m - 1) c += w3[j] * x;
+            a += w[j] * x;
+            if (j < m - 1) b += d[j] * x;
+            if (low && j < m - 1) c += wl[j] * x;
         }
-        o1[i] = a;
-        if (nout >= 2) o2[i] = b;
-        if (nout >= 3) o3[i] = c;
+        ypred[i] = a;
+        y[i] = a;
+        hsum[i] = b;
+        yp[i] = c0 * a + b;
+        if (low) ylow[i] = c;
     }
 }
 
-#define BDF_LINCOMB_CASE(M)                                                \
-    case M:                                                                \
-        if (nout == 1) lincomb_m(n, M, 1, v, w1, o1, w2, o2, w3, o3);      \
-        else if (nout == 2) lincomb_m(n, M, 2, v, w1, o1, w2, o2, w3, o3); \
-        else lincomb_m(n, M, 3, v, w1, o1, w2, o2, w3, o3);                \
-        break;
-
-static void lincomb(int64_t n, int m, int nout, double *const *v, const double *w1, double *o1, const double *w2,
-                    double *o2, const double *w3, double *o3)
+static void predict(bc_dfn_bdf *b, int m, int low, const double *w, const double *d, const double *wl, double c0)
 {
+    double *const *v = b->hist;
+    const int64_t n = b->n;
+#define BDF_PREDICT_CASE(M)                                                                              \
+    case M:                                                                                              \
+        if (low) predict_m(n, M, 1, v, w, d, wl, c0, b->ypred, b->y, b->yp, b->hsum, b->ylow);          \
+        else predict_m(n, M, 0, v, w, d, wl, c0, b->ypred, b->y, b->yp, b->hsum, b->ylow);              \
+        break;
     switch (m) {
-        BDF_LINCOMB_CASE(1)
-        BDF_LINCOMB_CASE(2)
-        BDF_LINCOMB_CASE(3)
-        BDF_LINCOMB_CASE(4)
-    default: lincomb_m(n, BDF_NH, 1, v, w1, o1, w2, o2, w3, o3); break;  /* interpolation only */
+        BDF_PREDICT_CASE(2)
+        BDF_PREDICT_CASE(3)
+        BDF_PREDICT_CASE(4)
+    default: predict_m(n, BDF_NH, low, v, w, d, wl, c0, b->ypred, b->y, b->yp, b->hsum, b->ylow); break;
     }
+#undef BDF_PREDICT_CASE
 }
-#undef BDF_LINCOMB_CASE
 
 /* out = polynomial through hist[0..m-1] evaluated at t. */
 static void interp(const bc_dfn_bdf *b, int m, double t, double *out)
 {
     double w[BDF_NH];
     lagrange(b->th, m, t, w);
-    lincomb(b->n, m, 1, b->hist, w, out, NULL, NULL, NULL, NULL);
+    lincomb(b->n, m, b->hist, w, out);
 }
 
 /* ---------------------------------------------------------------- Newton */
@@ -355,7 +381,8 @@ static int refactor_at(bc_dfn_sim *s, bc_dfn_bdf *b, double c0)
 }
 
 /*
- * Solve F(t, y, c0 y + hsum) = 0 in place from y.  0 converged (yp set), 1 not converged or
+ * Solve F(t, y, c0 y + hsum) = 0 in place from y, with yp = c0 y + hsum on entry (the callers form
+ * it with the start).  0 converged (yp set), 1 not converged or
  * residual failure (recoverable), -1 linear-solver error.
  */
 static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const double *hsum, double *y, double *yp,
@@ -366,7 +393,6 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
     const double scale = (L->cjJ != c0) ? 2.0 / (1.0 + c0 / L->cjJ) : 1.0;
     /* the rate remembered from the last solve speaks for this matrix only while c0 is close */
     if (fabs(c0 / L->cjJ - 1.0) > BDF_CRESET && L->ss < 1.0) L->ss = 1.0;
-    for (int64_t i = 0; i < n; ++i) yp[i] = c0 * y[i] + hsum[i];
     for (int it = 0; it < maxit; ++it) {
         s->stats[1] += 1;
         if (bc_dfn_residual(&s->m, y, yp, s->mode, s->value, b->res) != 0) return 1;
@@ -640,19 +666,20 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
             /* and the order k - 1 predictor where the order may be lowered after the step */
             low = b->nsame >= k && k >= 2;
             if (low) lagrange(b->th, k, t1, wl);
-            lincomb(n, k + 1, low ? 3 : 2, b->hist, w, b->ypred, d + 1, b->hsum, wl, b->ylow);
+            predict(b, k + 1, low, w, d + 1, wl, c0);
             kappa = BDF_ESAFE * bdf_C[k] / (1.0 + bdf_C[k]);
         } else {  /* first step after a reset: Taylor predictor */
-            lincomb(n, k, 1, b->hist, d + 1, b->hsum, NULL, NULL, NULL, NULL);
-            for (int64_t i = 0; i < n; ++i) b->ypred[i] = b->hist[0][i] + h * b->yp0[i];
+            lincomb(n, k, b->hist, d + 1, b->hsum);
+            for (int64_t i = 0; i < n; ++i) {
+                b->ypred[i] = b->y[i] = b->hist[0][i] + h * b->yp0[i];
+                b->yp[i] = c0 * b->y[i] + b->hsum[i];
+            }
             kappa = 0.5;
         }
         set_ewt(s, b, b->hist[0]);
-        memcpy(b->y, b->ypred, (size_t)n * sizeof(double));
         int fresh = 0;
         bdf_lin *L = &b->lin[0];
         if (b->nsetup >= BDF_MSBJ || !b->jvalid) {
-            for (int64_t i = 0; i < n; ++i) b->yp[i] = c0 * b->y[i] + b->hsum[i];
             int st = setup_matrix(s, b, L, c0, b->y, b->yp);
             if (st < 0) goto linfail;
             fresh = st == 0;
