@@ -32,9 +32,10 @@
  *     order k-1 estimate is at least twice the order k one (the solution is smooth enough to pay
  *     for the higher order).
  *
- * Linear algebra: the matrix is row- and column-equilibrated before KLU; on the KLU path the
- * particle shells are condensed out first (condense.h: a Thomas solve per particle, KLU on the
- * rest), the band path keeps the full matrix.
+ * Linear algebra: the matrix is row- and column-equilibrated before KLU (and KLU's own scaling
+ * off); on the KLU path the particle shells are condensed out first (condense.h: a Thomas solve
+ * per particle, KLU on the rest) and the solves read KLU's factors in place (klu_fast.h); the band
+ * path keeps the full matrix.
  *
  * Input changes (a new segment value or mode, a restored state): consistent algebraic variables
  * and y' come from one implicit-Euler step of h_ic = BDF_HIC from the previous state (the

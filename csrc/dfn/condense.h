@@ -16,8 +16,10 @@
  * needs only the last entry of A_PP^-1 b_P, which the forward Thomas sweep already gives; the
  * back sweep runs once, in the expansion, on b_P - e_N (c^T dR), whose forward sweep differs from
  * that of b_P in the last entry only.  The Schur fill needs (A_PP^-1 e_N)_N = 1 / the last pivot.
- * The sweeps run over all particles of equal size at once (the sweep of one particle is a chain
- * of dependent operations; interleaved, the chains overlap).  The structure is checked on the
+ * The sweeps run over all particles of an electrode at once (the sweep of one particle is a chain
+ * of dependent operations; interleaved, the chains overlap).  Where an electrode's particles have
+ * equal blocks (constant diffusivity: checked on the values at each condensation) the block is
+ * factored once and the sweeps read one set of coefficients.  The structure is checked on the
  * actual pattern when the plan is built; where it does not hold the caller keeps the full matrix.
  */
 #ifndef BC_DFN_CONDENSE_H
