@@ -290,25 +290,37 @@ int bc_dfn_residual(const bc_dfn_model *m, const double *y, const double *yp, in
         cur_s_left = cur_s_right;
 
         int nr = (r == 0) ? m->nr_n : m->nr_p;
-        const double *gin = (r == 0) ? m->gin_n : m->gin_p, *gout = (r == 0) ? m->gout_n : m->gout_p;
         int64_t ics = bc_dfn_i_cs(m, ix, 0);
         double delta = (r == 0) ? y[bc_dfn_i_delta(m, ix)] : 0.0;
         bc_dfn_kin k = kinetics(m, r == 0 ? 0 : 1, y[ics + nr - 1], ce, phi1, phi2, J, delta);
         res[iJ] = k.res;
         bad |= k.outside;
-        /* shells: each face's difference once; the outer face carries -J_1/(a F) */
-        const double *c = y + ics, *cp = yp + ics;
-        double *rc = res + ics, din = 0.0;
-        for (int i = 0; i + 1 < nr; ++i) {
-            double dout = c[i + 1] - c[i];
-            rc[i] = cp[i] - (gout[i] * dout - gin[i] * din);
-            din = dout;
-        }
-        rc[nr - 1] = cp[nr - 1] - (-((r == 0) ? m->gsurf_n : m->gsurf_p) * k.j1 - gin[nr - 1] * din);
+        res[ics + nr - 1] = k.j1;  /* kept for the shells' loop below, which overwrites it */
         if (r == 0) {
             int64_t id = bc_dfn_i_delta(m, ix);
             res[id] = yp[id] + c_film * k.jsd;
         }
+    }
+    /* shells, in a loop of their own (between the nodes' kinetics, whose chains of dependent sqrt,
+     * division and log then overlap) and without a carried difference (so that it vectorises):
+     * the outer face carries -J_1/(a F) */
+    for (int ix = 0; ix < nx; ++ix) {
+        int r = bc_dfn_region(m, ix);
+        if (r == 1) continue;
+        int nr = (r == 0) ? m->nr_n : m->nr_p;
+        const double *gin = (r == 0) ? m->gin_n : m->gin_p, *gout = (r == 0) ? m->gout_n : m->gout_p;
+        int64_t ics = bc_dfn_i_cs(m, ix, 0);
+        const double *restrict c = y + ics, *restrict cp = yp + ics;
+        const double *restrict gi = gin, *restrict go = gout;
+        double *restrict rc = res + ics;
+        const double j1 = rc[nr - 1];
+        if (nr == 1) {
+            rc[0] = cp[0] - (-((r == 0) ? m->gsurf_n : m->gsurf_p) * j1);
+            continue;
+        }
+        rc[0] = cp[0] - (go[0] * (c[1] - c[0]) - gi[0] * 0.0);
+        for (int i = 1; i + 1 < nr; ++i) rc[i] = cp[i] - (go[i] * (c[i + 1] - c[i]) - gi[i] * (c[i] - c[i - 1]));
+        rc[nr - 1] = cp[nr - 1] - (-((r == 0) ? m->gsurf_n : m->gsurf_p) * j1 - gi[nr - 1] * (c[nr - 1] - c[nr - 2]));
     }
     int64_t iI = bc_dfn_i_I(m);
     switch (mode) {
