@@ -274,48 +274,39 @@ static void lincomb(int64_t n, int m, double *const *v, const double *w, double 
 
 /*
  * The predictor pass of a step at order m - 1: ypred (and the Newton start y) = sum_{j<m} w[j] h_j,
- * hsum = sum_{j<m-1} d[j] h_j, the start's y' = c0 y + hsum, and with low the order m - 2 predictor
- * ylow = sum_{j<m-1} wl[j] h_j: one pass over the history instead of four (m, low compile-time
- * constants per instance, as lincomb).
+ * hsum = sum_{j<m-1} d[j] h_j and the start's y' = c0 y + hsum in one pass over the history (m a
+ * compile-time constant per instance, as lincomb; the order m - 2 predictor for the order decision
+ * is a pass of its own: in this one its weights spilled the registers and kept the loop scalar).
  */
-static inline void predict_m(int64_t n, const int m, const int low, double *const *v, const double *w,
-                             const double *d, const double *wl, double c0, double *restrict ypred,
-                             double *restrict y, double *restrict yp, double *restrict hsum, double *restrict ylow)
+static inline void predict_m(int64_t n, const int m, double *const *v, const double *w, const double *d, double c0,
+                             double *restrict ypred, double *restrict y, double *restrict yp, double *restrict hsum)
 {
     const double *p[BDF_NH];
     for (int j = 0; j < m; ++j) p[j] = v[j];
     for (int64_t i = 0; i < n; ++i) {
-        double a = 0.0, b = 0.0, c = 0.0;
+        double a = 0.0, b = 0.0;
         for (int j = 0; j < m; ++j) {
             const double x = p[j][i];
             a += w[j] * x;
             if (j < m - 1) b += d[j] * x;
-            if (low && j < m - 1) c += wl[j] * x;
         }
         ypred[i] = a;
         y[i] = a;
         hsum[i] = b;
         yp[i] = c0 * a + b;
-        if (low) ylow[i] = c;
     }
 }
 
-static void predict(bc_dfn_bdf *b, int m, int low, const double *w, const double *d, const double *wl, double c0)
+static void predict(bc_dfn_bdf *b, int m, const double *w, const double *d, double c0)
 {
     double *const *v = b->hist;
     const int64_t n = b->n;
-#define BDF_PREDICT_CASE(M)                                                                              \
-    case M:                                                                                              \
-        if (low) predict_m(n, M, 1, v, w, d, wl, c0, b->ypred, b->y, b->yp, b->hsum, b->ylow);          \
-        else predict_m(n, M, 0, v, w, d, wl, c0, b->ypred, b->y, b->yp, b->hsum, b->ylow);              \
-        break;
     switch (m) {
-        BDF_PREDICT_CASE(2)
-        BDF_PREDICT_CASE(3)
-        BDF_PREDICT_CASE(4)
-    default: predict_m(n, BDF_NH, low, v, w, d, wl, c0, b->ypred, b->y, b->yp, b->hsum, b->ylow); break;
+    case 2: predict_m(n, 2, v, w, d, c0, b->ypred, b->y, b->yp, b->hsum); break;
+    case 3: predict_m(n, 3, v, w, d, c0, b->ypred, b->y, b->yp, b->hsum); break;
+    case 4: predict_m(n, 4, v, w, d, c0, b->ypred, b->y, b->yp, b->hsum); break;
+    default: predict_m(n, BDF_NH, v, w, d, c0, b->ypred, b->y, b->yp, b->hsum); break;
     }
-#undef BDF_PREDICT_CASE
 }
 
 /* out = polynomial through hist[0..m-1] evaluated at t. */
@@ -664,10 +655,13 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         if (!taylor) {  /* the predictor and the history part of y' in one pass */
             double w[BDF_NH], wl[BDF_NH];
             lagrange(b->th, k + 1, t1, w);
+            predict(b, k + 1, w, d + 1, c0);
             /* and the order k - 1 predictor where the order may be lowered after the step */
             low = b->nsame >= k && k >= 2;
-            if (low) lagrange(b->th, k, t1, wl);
-            predict(b, k + 1, low, w, d + 1, wl, c0);
+            if (low) {
+                lagrange(b->th, k, t1, wl);
+                lincomb(n, k, b->hist, wl, b->ylow);
+            }
             kappa = BDF_ESAFE * bdf_C[k] / (1.0 + bdf_C[k]);
         } else {  /* first step after a reset: Taylor predictor */
             lincomb(n, k, b->hist, d + 1, b->hsum);
