@@ -313,7 +313,7 @@ static PyObject *stats_tuple(const bc_dfn_sim *s)
 {
     long st[BC_DFN_NSTAT];
     bc_dfn_sim_stats(s, st);
-    return Py_BuildValue("llllllll", st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7]);
+    return Py_BuildValue("lllllllll", st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7], st[8]);
 }
 
 static PyObject *py_stats(PyObject *module, PyObject *args)

@@ -102,6 +102,18 @@ def test_jacobian_auto_is_analytic_on_the_bdf_and_fd_on_ida():
         DFN(jacobian="exact")
 
 
+def test_bdf_follows_the_step_coefficient_by_refactorising_a_stored_jacobian(reference):
+    """Over a discharge the step size (and so c0) changes by orders of magnitude; the BDF follows it by
+    refactorising dF/dy + c0 dF/dy' from the stored dF/dy (dF/dy' is a constant diagonal), so it needs
+    far fewer new Jacobians than matrices, and still matches the tight reference."""
+    res = _discharge("bdf", 1e-4)
+    st = res.stats
+    assert st["refactorizations"] > st["jacobian_evals"] > 0
+    assert st["newton_iters"] < 2 * st["steps"]  # most steps converge in one iteration
+    assert _discharge("ida", 1e-4).stats["refactorizations"] == 0
+    assert _rms_mV(res, reference) < 0.2
+
+
 @pytest.mark.skipif(not _core.have_klu(), reason="this build has no KLU")
 def test_analytic_bdf_starts_a_1c_discharge_from_a_full_cell_and_matches_fd():
     """The start that once failed: consistent initialisation at 1C from a full cell with SEI on the

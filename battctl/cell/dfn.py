@@ -282,7 +282,17 @@ class Simulator:
         return float(np.mean(f["cs_avg_neg"]) / self.model.cell.conc_max_neg_mol_m3)
 
     def stats(self) -> dict:
-        """Cumulative solver statistics of this simulator."""
+        """Cumulative solver statistics of this simulator.
+
+        Returns
+        -------
+        dict
+            ``steps``, ``residual_evals`` (including the Jacobian's difference quotients),
+            ``jacobian_evals`` (new Jacobians dF/dy), ``newton_iters``, ``error_test_failures``,
+            ``restarts`` (re-initialisations), ``newton_failures``, ``ida_fallbacks`` (runs the BDF
+            handed to IDA) and ``refactorizations`` (BDF iteration matrices refactorised from a stored
+            Jacobian at a new step coefficient; 0 on IDA).
+        """
         return _stats_dict(_core.dfn_stats(self._cap))
 
     # ---- stepping -----------------------------------------------------------------------------
@@ -329,7 +339,7 @@ def _step_result(row, d0: float, limit) -> StepResult:
 
 def _stats_dict(st) -> dict:
     keys = ("steps", "residual_evals", "jacobian_evals", "newton_iters", "error_test_failures", "restarts",
-            "newton_failures", "ida_fallbacks")
+            "newton_failures", "ida_fallbacks", "refactorizations")
     return dict(zip(keys, (int(v) for v in st)))
 
 

@@ -367,6 +367,7 @@ static int refactor_at(bc_dfn_sim *s, bc_dfn_bdf *b, double c0)
 {
     bdf_lin *L = &b->lin[0];
     const double ss = L->ss;
+    s->stats[8] += 1;
     if (factor_at(s, b, L, c0, 1) != 0) return 1;
     L->ss = fmax(ss, BDF_SSREF);
     return 0;

@@ -23,9 +23,10 @@ enum { BC_DFN_OUT_T = 0, BC_DFN_OUT_V, BC_DFN_OUT_I, BC_DFN_OUT_SOC, BC_DFN_OUT_
 enum { BC_DFN_LIM_VMIN = 0, BC_DFN_LIM_VMAX, BC_DFN_LIM_SOCMIN, BC_DFN_LIM_SOCMAX, BC_DFN_LIM_IMIN, BC_DFN_NLIM };
 enum { BC_DFN_END = 0 /* end of schedule; limit k gives code k + 1 */ };
 
-enum { BC_DFN_NSTAT = 8 };  /* steps, residual evals (incl. Jacobian DQ), Jacobian evals, Newton iters,
+enum { BC_DFN_NSTAT = 9 };  /* steps, residual evals (incl. Jacobian DQ), Jacobian evals, Newton iters,
                                error-test failures, re-initialisations, Newton convergence failures,
-                               runs the BDF handed to IDA after failing */
+                               runs the BDF handed to IDA after failing, the BDF's refactorisations
+                               from a stored Jacobian at a new c0 */
 
 typedef struct bc_dfn_sim bc_dfn_sim;
 
