@@ -323,9 +323,12 @@ static void interp(const bc_dfn_bdf *b, int m, double t, double *out)
  * equilibrate with L's last factors.  0 ok, 1 singular. */
 static int factor_at(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, int reuse)
 {
-    double *val = b->jval;
+    double *restrict val = b->jval;
+    const sunindextype *restrict pos = b->mpos;
+    const double *restrict coef = b->mcoef;
+    const int64_t nm = b->nmass;
     memcpy(val, b->jsave, (size_t)s->csc.nnz * sizeof(double));
-    for (int64_t q = 0; q < b->nmass; ++q) val[b->mpos[q]] += c0 * b->mcoef[q];
+    for (int64_t q = 0; q < nm; ++q) val[pos[q]] += c0 * coef[q];
     return bdf_lin_factor(L, s, &b->plan, val, c0, reuse) != 0;
 }
 
