@@ -273,13 +273,13 @@ static void lincomb(int64_t n, int m, double *const *v, const double *w, double 
 }
 
 /*
- * The predictor pass of a step at order m - 1: ypred (and the Newton start y) = sum_{j<m} w[j] h_j,
- * hsum = sum_{j<m-1} d[j] h_j and the start's y' = c0 y + hsum in one pass over the history (m a
+ * The predictor pass of a step at order m - 1: ypred (and the Newton start y) = sum_{j<m} w[j] h_j
+ * and hsum = sum_{j<m-1} d[j] h_j in one pass over the history (m a
  * compile-time constant per instance, as lincomb; the order m - 2 predictor for the order decision
  * is a pass of its own: in this one its weights spilled the registers and kept the loop scalar).
  */
-static inline void predict_m(int64_t n, const int m, double *const *v, const double *w, const double *d, double c0,
-                             double *restrict ypred, double *restrict y, double *restrict yp, double *restrict hsum)
+static inline void predict_m(int64_t n, const int m, double *const *v, const double *w, const double *d,
+                             double *restrict ypred, double *restrict y, double *restrict hsum)
 {
     const double *p[BDF_NH];
     for (int j = 0; j < m; ++j) p[j] = v[j];
@@ -293,19 +293,18 @@ static inline void predict_m(int64_t n, const int m, double *const *v, const dou
         ypred[i] = a;
         y[i] = a;
         hsum[i] = b;
-        yp[i] = c0 * a + b;
     }
 }
 
-static void predict(bc_dfn_bdf *b, int m, const double *w, const double *d, double c0)
+static void predict(bc_dfn_bdf *b, int m, const double *w, const double *d)
 {
     double *const *v = b->hist;
     const int64_t n = b->n;
     switch (m) {
-    case 2: predict_m(n, 2, v, w, d, c0, b->ypred, b->y, b->yp, b->hsum); break;
-    case 3: predict_m(n, 3, v, w, d, c0, b->ypred, b->y, b->yp, b->hsum); break;
-    case 4: predict_m(n, 4, v, w, d, c0, b->ypred, b->y, b->yp, b->hsum); break;
-    default: predict_m(n, BDF_NH, v, w, d, c0, b->ypred, b->y, b->yp, b->hsum); break;
+    case 2: predict_m(n, 2, v, w, d, b->ypred, b->y, b->hsum); break;
+    case 3: predict_m(n, 3, v, w, d, b->ypred, b->y, b->hsum); break;
+    case 4: predict_m(n, 4, v, w, d, b->ypred, b->y, b->hsum); break;
+    default: predict_m(n, BDF_NH, v, w, d, b->ypred, b->y, b->hsum); break;
     }
 }
 
@@ -332,9 +331,9 @@ static int factor_at(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, int re
     return bdf_lin_factor(L, s, &b->plan, val, c0, reuse) != 0;
 }
 
-/* dF/dy at (y, yp) into b->jsave, and L factorised at c0 from it.  0 ok, 1 residual failure or a
- * derivative not finite at this iterate (recoverable), -1 solver error. */
-static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const double *y, const double *yp)
+/* dF/dy at (y, c0 y + b->hsum) into b->jsave, and L factorised at c0 from it.  0 ok, 1 residual
+ * failure or a derivative not finite at this iterate (recoverable), -1 solver error. */
+static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const double *y)
 {
     const bc_dfn_model *m = &s->m;
     s->stats[2] += 1;
@@ -345,6 +344,8 @@ static int setup_matrix(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, con
         int rc = bc_dfn_jac_analytic(m, &s->csc, s->mode, s->value, 0.0, y, jac);
         if (rc != 0) return rc == 1 ? 1 : -1;  /* 1: not finite at this iterate (recoverable) */
     } else {
+        double *yp = b->yp;
+        for (int64_t i = 0; i < m->n; ++i) yp[i] = c0 * y[i] + b->hsum[i];
         s->stats[1] += 1 + s->csc.ncolor;
         if (bc_dfn_residual(m, y, yp, s->mode, s->value, b->ytmp) != 0) return 1;
         const double *av = N_VGetArrayPointer(s->atolv);
@@ -377,12 +378,12 @@ static int refactor_at(bc_dfn_sim *s, bc_dfn_bdf *b, double c0)
 }
 
 /*
- * Solve F(t, y, c0 y + hsum) = 0 in place from y, with yp = c0 y + hsum on entry (the callers form
- * it with the start).  0 converged (yp set), 1 not converged or
- * residual failure (recoverable), -1 linear-solver error.
+ * Solve F(t, y, c0 y + hsum) = 0 in place from y (y' is never formed: bc_dfn_residual_h takes c0
+ * and hsum).  0 converged, 1 not converged or residual failure (recoverable), -1 linear-solver
+ * error.
  */
-static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const double *hsum, double *y, double *yp,
-                  int maxit, int strict)
+static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const double *hsum, double *y, int maxit,
+                  int strict)
 {
     const int64_t n = b->n;
     double oldnrm = 0.0, prevn = 0.0;
@@ -391,7 +392,7 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
     if (fabs(c0 / L->cjJ - 1.0) > BDF_CRESET && L->ss < 1.0) L->ss = 1.0;
     for (int it = 0; it < maxit; ++it) {
         s->stats[1] += 1;
-        if (bc_dfn_residual(&s->m, y, yp, s->mode, s->value, b->res) != 0) return 1;
+        if (bc_dfn_residual_h(&s->m, y, c0, hsum, s->mode, s->value, b->res) != 0) return 1;
         /* the correction is -scale M^-1 F: solved for F, the sign and scale go into the update (a
          * non-finite F gives a non-finite correction, caught by the norm) */
         if (bdf_lin_solve(L, &b->plan, b->res, b->del) != 0) return 1;
@@ -403,14 +404,13 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
         int fin[4] = { 1, 1, 1, 1 };  /* a NaN, which the max skips, fails the comparison */
         const double msc = -scale;
         const double *restrict del = b->del;
-        double *restrict yy = y, *restrict ypp = yp;
-        const double *restrict ewt = b->ewt, *restrict hs = hsum;
+        double *restrict yy = y;
+        const double *restrict ewt = b->ewt;
         int64_t i = 0;
         for (; i + 4 <= n; i += 4)
             for (int l = 0; l < 4; ++l) {
                 double d = msc * del[i + l];  /* not stored back: only the update and its norm use it */
-                yy[i + l] += d;
-                ypp[i + l] = c0 * yy[i + l] + hs[i + l];  /* y' of the new iterate */
+                yy[i + l] += d;  /* y' = c0 y + hsum is never formed: the residual takes c0 and hsum */
                 double q = fabs(d * ewt[i + l]);
                 mx[l] = q > mx[l] ? q : mx[l];  /* not fmax: a libm call in this loop */
                 fin[l] &= q <= DBL_MAX;
@@ -418,7 +418,6 @@ static int newton(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0, const dou
         for (; i < n; ++i) {
             double d = msc * del[i];
             yy[i] += d;
-            ypp[i] = c0 * yy[i] + hs[i];
             double q = fabs(d * ewt[i]);
             mx[0] = q > mx[0] ? q : mx[0];
             fin[0] &= q <= DBL_MAX;
@@ -463,7 +462,7 @@ converged:
 static int power_branch(bc_dfn_sim *s, bc_dfn_bdf *b, bdf_lin *L, double c0)
 {
     const int64_t n = b->n, iI = bc_dfn_i_I(&s->m);
-    int st = setup_matrix(s, b, L, c0, b->y, b->yp);
+    int st = setup_matrix(s, b, L, c0, b->y);
     if (st != 0) return st < 0 ? -1 : 1;
     memset(b->res, 0, (size_t)n * sizeof(double));
     b->res[iI] = 1.0;
@@ -488,11 +487,10 @@ static int ic_solve(bc_dfn_sim *s, bc_dfn_bdf *b)
     bdf_lin *L = &b->lin[1];
     int rc = 1;
     for (int attempt = 0; attempt < 4 && rc == 1; ++attempt) {
-        for (int64_t i = 0; i < n; ++i) b->yp[i] = c0 * b->y[i] + b->hsum[i];
-        int st = setup_matrix(s, b, L, c0, b->y, b->yp);
+        int st = setup_matrix(s, b, L, c0, b->y);
         if (st < 0) return -1;
         if (st > 0) return 1;
-        rc = newton(s, b, L, c0, b->hsum, b->y, b->yp, 8, 1);
+        rc = newton(s, b, L, c0, b->hsum, b->y, 8, 1);
         if (rc < 0) return -1;
     }
     if (rc != 0) {
@@ -659,7 +657,7 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         if (!taylor) {  /* the predictor and the history part of y' in one pass */
             double w[BDF_NH], wl[BDF_NH];
             lagrange(b->th, k + 1, t1, w);
-            predict(b, k + 1, w, d + 1, c0);
+            predict(b, k + 1, w, d + 1);
             /* and the order k - 1 predictor where the order may be lowered after the step */
             low = b->nsame >= k && k >= 2;
             if (low) {
@@ -669,17 +667,14 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
             kappa = BDF_ESAFE * bdf_C[k] / (1.0 + bdf_C[k]);
         } else {  /* first step after a reset: Taylor predictor */
             lincomb(n, k, b->hist, d + 1, b->hsum);
-            for (int64_t i = 0; i < n; ++i) {
-                b->ypred[i] = b->y[i] = b->hist[0][i] + h * b->yp0[i];
-                b->yp[i] = c0 * b->y[i] + b->hsum[i];
-            }
+            for (int64_t i = 0; i < n; ++i) b->ypred[i] = b->y[i] = b->hist[0][i] + h * b->yp0[i];
             kappa = 0.5;
         }
         set_ewt(s, b, b->hist[0]);
         int fresh = 0;
         bdf_lin *L = &b->lin[0];
         if (b->nsetup >= BDF_MSBJ || !b->jvalid) {
-            int st = setup_matrix(s, b, L, c0, b->y, b->yp);
+            int st = setup_matrix(s, b, L, c0, b->y);
             if (st < 0) goto linfail;
             fresh = st == 0;
             if (st > 0) goto newton_failed;
@@ -689,14 +684,13 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         /* after repeated failures allow a longer (full-Newton) iteration: strongly nonlinear
          * states (a depleted electrolyte at a high current) converge, but slowly */
         const int maxit = ncf >= 2 ? 10 : 4;
-        int rc = newton(s, b, L, c0, b->hsum, b->y, b->yp, maxit, 0);
+        int rc = newton(s, b, L, c0, b->hsum, b->y, maxit, 0);
         if (rc < 0) goto linfail;
         if (rc > 0 && !fresh) {
             memcpy(b->y, b->ypred, (size_t)n * sizeof(double));
-            for (int64_t i = 0; i < n; ++i) b->yp[i] = c0 * b->y[i] + b->hsum[i];
-            int st = setup_matrix(s, b, L, c0, b->y, b->yp);
+            int st = setup_matrix(s, b, L, c0, b->y);
             if (st < 0) goto linfail;
-            rc = st > 0 ? 1 : newton(s, b, L, c0, b->hsum, b->y, b->yp, maxit, 0);
+            rc = st > 0 ? 1 : newton(s, b, L, c0, b->hsum, b->y, maxit, 0);
             if (rc < 0) goto linfail;
         }
         if (rc > 0) {

@@ -135,6 +135,10 @@ int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, i
 int bc_dfn_residual(const bc_dfn_model *m, const double *y, const double *yp, int mode, double value,
                     double *res);
 
+/* The same with y' = c0 y + hs (a BDF iterate; bitwise the residual at that y'). */
+int bc_dfn_residual_h(const bc_dfn_model *m, const double *y, double c0, const double *hs, int mode, double value,
+                      double *res);
+
 /* 1 for differential components, 0 for algebraic ones. */
 void bc_dfn_diff_id(const bc_dfn_model *m, double *id);
 

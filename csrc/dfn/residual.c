@@ -62,6 +62,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "bc_compiler.h"
 #include "dfn_model.h"
 
 #define BC_DFN_NAME(name) #name,
@@ -232,8 +233,14 @@ double bc_dfn_voltage(const bc_dfn_model *m, const double *y)
     return y[bc_dfn_i_phi1(m, m->nx - 1)] - (I / m->p.area) * (0.5 * m->dx_p) / m->sig[2];
 }
 
-int bc_dfn_residual(const bc_dfn_model *m, const double *y, const double *yp, int mode, double value,
-                    double *res)
+/* y'_i: given (yp), or c0 y_i + hs_i (the BDF's Newton iterate: the vector is never formed). */
+BC_INLINE double ydot(const double *y, const double *yp, double c0, const double *hs, const int fromh, int64_t i)
+{
+    return fromh ? c0 * y[i] + hs[i] : yp[i];
+}
+
+BC_INLINE int residual_body(const bc_dfn_model *m, const double *y, const double *yp, double c0, const double *hs,
+                            const int fromh, int mode, double value, double *res)
 {
     int bad = 0;
     const bc_dfn_params *p = &m->p;
@@ -269,7 +276,7 @@ int bc_dfn_residual(const bc_dfn_model *m, const double *y, const double *yp, in
             ln_here = ln_next;
         }
         double J = (r == 1) ? 0.0 : y[bc_dfn_i_J(m, ix)];
-        res[ice] = region_eps2(m, r) * yp[ice] - (flux_c_right - flux_c_left) * idx - a_t * J;
+        res[ice] = region_eps2(m, r) * ydot(y, yp, c0, hs, fromh, ice) - (flux_c_right - flux_c_left) * idx - a_t * J;
         res[iphi2] = ((cur_e_right - cur_e_left) * idx - J) * m->rs_phi2[r];
         flux_c_left = flux_c_right;
         cur_e_left = cur_e_right;
@@ -298,7 +305,7 @@ int bc_dfn_residual(const bc_dfn_model *m, const double *y, const double *yp, in
         res[ics + nr - 1] = k.j1;  /* kept for the shells' loop below, which overwrites it */
         if (r == 0) {
             int64_t id = bc_dfn_i_delta(m, ix);
-            res[id] = yp[id] + c_film * k.jsd;
+            res[id] = ydot(y, yp, c0, hs, fromh, id) + c_film * k.jsd;
         }
     }
     /* shells, in a loop of their own (between the nodes' kinetics, whose chains of dependent sqrt,
@@ -310,17 +317,19 @@ int bc_dfn_residual(const bc_dfn_model *m, const double *y, const double *yp, in
         int nr = (r == 0) ? m->nr_n : m->nr_p;
         const double *gin = (r == 0) ? m->gin_n : m->gin_p, *gout = (r == 0) ? m->gout_n : m->gout_p;
         int64_t ics = bc_dfn_i_cs(m, ix, 0);
-        const double *restrict c = y + ics, *restrict cp = yp + ics;
+        const double *restrict c = y + ics, *restrict cp = fromh ? NULL : yp + ics, *restrict hp = fromh ? hs + ics : NULL;
         const double *restrict gi = gin, *restrict go = gout;
         double *restrict rc = res + ics;
         const double j1 = rc[nr - 1];
         if (nr == 1) {
-            rc[0] = cp[0] - (-((r == 0) ? m->gsurf_n : m->gsurf_p) * j1);
+            rc[0] = ydot(c, cp, c0, hp, fromh, 0) - (-((r == 0) ? m->gsurf_n : m->gsurf_p) * j1);
             continue;
         }
-        rc[0] = cp[0] - (go[0] * (c[1] - c[0]) - gi[0] * 0.0);
-        for (int i = 1; i + 1 < nr; ++i) rc[i] = cp[i] - (go[i] * (c[i + 1] - c[i]) - gi[i] * (c[i] - c[i - 1]));
-        rc[nr - 1] = cp[nr - 1] - (-((r == 0) ? m->gsurf_n : m->gsurf_p) * j1 - gi[nr - 1] * (c[nr - 1] - c[nr - 2]));
+        rc[0] = ydot(c, cp, c0, hp, fromh, 0) - (go[0] * (c[1] - c[0]) - gi[0] * 0.0);
+        for (int i = 1; i + 1 < nr; ++i)
+            rc[i] = ydot(c, cp, c0, hp, fromh, i) - (go[i] * (c[i + 1] - c[i]) - gi[i] * (c[i] - c[i - 1]));
+        rc[nr - 1] = ydot(c, cp, c0, hp, fromh, nr - 1) -
+                     (-((r == 0) ? m->gsurf_n : m->gsurf_p) * j1 - gi[nr - 1] * (c[nr - 1] - c[nr - 2]));
     }
     int64_t iI = bc_dfn_i_I(m);
     switch (mode) {
@@ -329,6 +338,18 @@ int bc_dfn_residual(const bc_dfn_model *m, const double *y, const double *yp, in
     default: res[iI] = I - value; break;
     }
     return bad;
+}
+
+int bc_dfn_residual(const bc_dfn_model *m, const double *y, const double *yp, int mode, double value,
+                    double *res)
+{
+    return residual_body(m, y, yp, 0.0, NULL, 0, mode, value, res);
+}
+
+int bc_dfn_residual_h(const bc_dfn_model *m, const double *y, double c0, const double *hs, int mode, double value,
+                      double *res)
+{
+    return residual_body(m, y, NULL, c0, hs, 1, mode, value, res);
 }
 
 void bc_dfn_diff_id(const bc_dfn_model *m, double *id)
