@@ -131,6 +131,7 @@ int bdf_lin_factor(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, do
 {
     reuse = reuse && L->cjJ != 0.0;  /* factors exist */
     L->cjJ = 0.0;
+    L->kf.ready = 0;  /* until this factorisation succeeds and is loaded */
     if (L->cond) {
         if (bc_dfn_condense(plan, val, &L->num) != 0) return 1;
         double *rv = SUNSparseMatrix_Data(L->A);
