@@ -151,7 +151,7 @@ int bdf_lin_factor(bdf_lin *L, const bc_dfn_sim *s, const bc_dfn_cplan *plan, do
         }
     }
     if (SUNLinSolSetup(L->LS, L->A) != 0) return 1;  /* singular: the caller cuts the step */
-    bc_klu_fast_load(&L->kf, L->LS);
+    if (s->linsol != BC_DFN_LS_BAND) bc_klu_fast_load(&L->kf, L->LS);
     if (L->kf.ready && L->kf.state == 0) fast_check(L);
     L->cjJ = c0;
     L->ss = 20.0;

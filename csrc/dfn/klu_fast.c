@@ -34,7 +34,8 @@ void bc_klu_fast_load(bc_klu_fast *f, SUNLinearSolver LS)
 {
     f->ready = 0;
 #ifdef BC_HAVE_KLU
-    if (f->state < 0 || LS == NULL) return;
+    /* f->rud is allocated only for a KLU solver (bdf_linear.c): never read another kind's content */
+    if (f->state < 0 || LS == NULL || f->rud == NULL || SUNLinSolGetID(LS) != SUNLINEARSOLVER_KLU) return;
     sun_klu_numeric *N = SUNLinSol_KLUGetNumeric(LS);
     sun_klu_symbolic *S = SUNLinSol_KLUGetSymbolic(LS);
     if (N == NULL || S == NULL || N->nblocks != 1 || N->Rs != NULL || (int64_t)N->n != f->n || N->LUbx == NULL)
