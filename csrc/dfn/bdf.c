@@ -655,15 +655,12 @@ static int step(bc_dfn_sim *s, bc_dfn_bdf *b, double tend, bc_err *err)
         double kappa;
         int taylor = b->nh < k + 1, low = 0;
         if (!taylor) {  /* the predictor and the history part of y' in one pass */
-            double w[BDF_NH], wl[BDF_NH];
+            double w[BDF_NH];
             lagrange(b->th, k + 1, t1, w);
             predict(b, k + 1, w, d + 1);
             /* and the order k - 1 predictor where the order may be lowered after the step */
             low = b->nsame >= k && k >= 2;
-            if (low) {
-                lagrange(b->th, k, t1, wl);
-                lincomb(n, k, b->hist, wl, b->ylow);
-            }
+            if (low) interp(b, k, t1, b->ylow);
             kappa = BDF_ESAFE * bdf_C[k] / (1.0 + bdf_C[k]);
         } else {  /* first step after a reset: Taylor predictor */
             lincomb(n, k, b->hist, d + 1, b->hsum);

@@ -10,8 +10,8 @@
 
 void bc_dfn_cplan_free(bc_dfn_cplan *p)
 {
-    void *arr[] = { p->red, p->rinv, p->p0, p->pn, p->grp, p->bstart, p->glen, p->gcmp, p->colptr, p->rowval, p->qmap, p->rr_full, p->rr_red,
-                    p->qlo, p->qdi, p->qup, p->ncol, p->colr, p->prent_ptr, p->prent_shell, p->prent_slot,
+    void *arr[] = { p->red, p->rinv, p->p0, p->pn, p->grp, p->bstart, p->glen, p->gcmp, p->colptr, p->rowval,
+                    p->rr_full, p->rr_red, p->qlo, p->qdi, p->qup, p->ncol, p->colr, p->prent_ptr, p->prent_shell, p->prent_slot,
                     p->prent_q, p->rpent_ptr, p->rpent_row, p->rpent_shell, p->rpent_q, p->rpent_fill };
     for (size_t k = 0; k < sizeof arr / sizeof arr[0]; ++k) free(arr[k]);
     memset(p, 0, sizeof *p);
@@ -73,18 +73,16 @@ static int64_t rpos(const bc_dfn_cplan *p, int64_t row, int64_t col)
 int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cplan *p, bc_err *err)
 {
     memset(p, 0, sizeof *p);
-    const int64_t n = m->n, nnz = csc->nnz;
+    const int64_t n = m->n;
     int64_t *part = NULL, *prcount = NULL, *rpcount = NULL;
     pair_t *pairs = NULL;
     p->n = n;
-    p->nnz_full = nnz;
     p->npart = m->nn + m->np;
     p->maxc = CMAXC;
     p->red = (int64_t *)malloc((size_t)n * sizeof(int64_t));
     part = (int64_t *)malloc((size_t)n * sizeof(int64_t));
     p->p0 = (int64_t *)malloc((size_t)p->npart * sizeof(int64_t));
     p->pn = (int *)malloc((size_t)p->npart * sizeof(int));
-    p->qmap = (int64_t *)malloc((size_t)nnz * sizeof(int64_t));
     p->qlo = (int64_t *)malloc((size_t)n * sizeof(int64_t));
     p->qdi = (int64_t *)malloc((size_t)n * sizeof(int64_t));
     p->qup = (int64_t *)malloc((size_t)n * sizeof(int64_t));
@@ -95,7 +93,7 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
     prcount = (int64_t *)calloc((size_t)p->npart + 1, sizeof(int64_t));
     rpcount = (int64_t *)calloc((size_t)p->npart + 1, sizeof(int64_t));
     p->grp = (int *)malloc(((size_t)p->npart + 1) * sizeof(int));
-    if (!p->red || !part || !p->p0 || !p->pn || !p->qmap || !p->qlo || !p->qdi || !p->qup || !p->ncol || !p->colr ||
+    if (!p->red || !part || !p->p0 || !p->pn || !p->qlo || !p->qdi || !p->qup || !p->ncol || !p->colr ||
         !p->prent_ptr || !p->rpent_ptr || !prcount || !rpcount || !p->grp)
         goto nomem;
     for (int64_t i = 0; i < n; ++i) {
@@ -125,7 +123,6 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
     for (int64_t j = 0; j < n && ok; ++j)
         for (sunindextype q = csc->colptr[j]; q < csc->colptr[j + 1]; ++q) {
             int64_t r = csc->rowval[q];
-            p->qmap[q] = -1;
             if (part[r] < 0 && part[j] < 0) {
                 ++nrr;
             } else if (part[r] >= 0 && part[j] >= 0) {
@@ -238,19 +235,17 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
         p->colptr[pairs[i].col + 1] += 1;
     }
     for (int64_t c = 0; c < nr; ++c) p->colptr[c + 1] += p->colptr[c];
-    for (int64_t j = 0; j < n; ++j)
-        for (sunindextype q = csc->colptr[j]; q < csc->colptr[j + 1]; ++q) {
-            int64_t r = csc->rowval[q];
-            if (part[r] < 0 && part[j] < 0) p->qmap[q] = rpos(p, p->red[r], p->red[j]);
-        }
     p->nrr = nrr;
     p->rr_full = (int64_t *)malloc((size_t)(nrr ? nrr : 1) * sizeof(int64_t));
     p->rr_red = (int64_t *)malloc((size_t)(nrr ? nrr : 1) * sizeof(int64_t));
     if (!p->rr_full || !p->rr_red) goto nomem;
-    for (int64_t q = 0, e = 0; q < nnz; ++q)
-        if (p->qmap[q] >= 0) {
-            p->rr_full[e] = q;
-            p->rr_red[e++] = p->qmap[q];
+    for (int64_t j = 0, e = 0; j < n; ++j)
+        for (sunindextype q = csc->colptr[j]; q < csc->colptr[j + 1]; ++q) {
+            int64_t r = csc->rowval[q];
+            if (part[r] < 0 && part[j] < 0) {
+                p->rr_full[e] = q;
+                p->rr_red[e++] = rpos(p, p->red[r], p->red[j]);
+            }
         }
     for (int pk = 0; pk < p->npart; ++pk)
         for (int64_t e = p->rpent_ptr[pk]; e < p->rpent_ptr[pk + 1]; ++e)

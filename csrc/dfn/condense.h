@@ -49,8 +49,6 @@ typedef struct bc_dfn_cplan {
     /* reduced CSC pattern */
     sunindextype *colptr, *rowval;
     int64_t nnz;
-    int64_t *qmap;                 /* full CSC position -> reduced position (-1 unless an R x R entry) */
-    int64_t nnz_full;
     int64_t nrr, *rr_full, *rr_red;  /* the R x R entries: full and reduced CSC positions */
     /* A_PP: full CSC positions of sub/diag/super entries of shell i of particle k (-1: none) */
     int64_t *qlo, *qdi, *qup;      /* indexed by full shell index */

@@ -315,10 +315,10 @@ BC_INLINE int residual_body(const bc_dfn_model *m, const double *y, const double
         int r = bc_dfn_region(m, ix);
         if (r == 1) continue;
         int nr = (r == 0) ? m->nr_n : m->nr_p;
-        const double *gin = (r == 0) ? m->gin_n : m->gin_p, *gout = (r == 0) ? m->gout_n : m->gout_p;
+        const double *restrict gi = (r == 0) ? m->gin_n : m->gin_p, *restrict go = (r == 0) ? m->gout_n : m->gout_p;
         int64_t ics = bc_dfn_i_cs(m, ix, 0);
-        const double *restrict c = y + ics, *restrict cp = fromh ? NULL : yp + ics, *restrict hp = fromh ? hs + ics : NULL;
-        const double *restrict gi = gin, *restrict go = gout;
+        const double *restrict c = y + ics, *restrict cp = fromh ? NULL : yp + ics;
+        const double *restrict hp = fromh ? hs + ics : NULL;
         double *restrict rc = res + ics;
         const double j1 = rc[nr - 1];
         if (nr == 1) {
