@@ -47,8 +47,10 @@ from .film_map import FilmMap
 MAP_ALGORITHM = "film-map-v2"
 
 #: Largest |current| a map grid may ask for, in C-rates of the nominal capacity.  The thesis maps
-#: span +-5C; beyond 20C a 26650 cell's electrolyte depletes within the window (grid out of range).
-MAX_C_RATE = 20.0
+#: span +-5C; the PHEV's admissible pairs draw up to about 22C from a cell (50.5 A on the thesis
+#: grid), inside the A123 ANR26650M1A's rated 70 A continuous discharge (30C; A123 Systems data
+#: sheet, 2008).  A window the cell cannot carry (electrolyte depleted) is a reported hole.
+MAX_C_RATE = 30.0
 
 VARIANTS = ("dfn", "no_rest_discharge", "bashash2011")
 
@@ -132,7 +134,7 @@ def build_film_map(soc=None, current_A=None, *, variant: str = "dfn", cell: Cell
     Parameters
     ----------
     soc, current_A : array_like, optional
-        Increasing grids: SOC in [0, 1], cell current [A] (> 0 discharge) within +-20C.
+        Increasing grids: SOC in [0, 1], cell current [A] (> 0 discharge) within +-30C (:data:`MAX_C_RATE`).
         Default: :func:`default_grids` (41 x 41 over +-5C).
     variant : {"dfn", "no_rest_discharge", "bashash2011"}
         "dfn": Fig. 2.6 with ``sei`` (default Table D.1 set 1, Ramadass 2004).
