@@ -363,7 +363,8 @@ class PHEVProblem:
         film_map : FilmMap, optional
             For ``health="film"``.
         cache : bool
-            Look the policy up in / store it to :mod:`battctl.cache` (CostSpec only, no film map).
+            Look the policy up in / store it to :mod:`battctl.cache` (CostSpec only; a film map is part of
+            the key by its values).
         """
         if options is None:
             options = SDPOptions(**{**PHEV_OPTIONS, **option_kwargs})
@@ -382,14 +383,18 @@ class PHEVProblem:
                     powertrain=bcache.key(self.powertrain.c_spec),
                     beta_default=C.BETA_THESIS, alpha_fuel_MJ_per_g=C.ALPHA_FUEL_MJ_PER_G, eta_grid=C.ETA_GRID,
                     battery=self.admissible.battery_source)
+        fm_key = None
+        if isinstance(spec, CostSpec) and spec.health == "film" and film_map is not None:
+            fm_key = bcache.key(film_map.soc, film_map.current_A, film_map.rate_m_s)
+            meta["film_map"] = fm_key
         path = None
-        if cache and film_map is None:
+        if cache:
             # everything the policy depends on: the C model (vehicle, maps, pack), the admissible
             # structure, the chain, the cost and the solver options
             A = self.admissible
             fill = self.solver.fill_sources if self.solver.fill_sources is not None else np.zeros(0, dtype=np.int64)
             digest = bcache.key(self.powertrain.c_spec, A.indptr, A.controls, A.next_state, self.chain.P,
-                                self.chain.p_off, self.grid, spec, options, A.battery_source, fill)
+                                self.chain.p_off, self.grid, spec, options, A.battery_source, fill, fm_key)
             path = bcache.cached_path("phev_policy", digest)
             if path.exists():
                 return SDPPolicy.load(path), None
