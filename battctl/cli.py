@@ -1,4 +1,4 @@
-"""The ``battctl`` command line: ``battctl demo``, ``battctl bench``, ``battctl info``."""
+"""The ``battctl`` command line: ``battctl demo``, ``battctl bench``, ``battctl info``, ``battctl study``."""
 from __future__ import annotations
 
 import argparse
@@ -30,6 +30,27 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_study(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .phev import health_study
+
+    res = health_study.run(quick=not args.full, healths=tuple(args.health), directory=args.directory,
+                           executor="serial" if args.serial else "process", progress=not args.no_progress)
+    text = res.report()
+    print(text)
+    if args.out is not None:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        for h, ps in res.sets.items():
+            ps.save(out / f"pareto_{h}.nc")
+        if res.table is not None:
+            res.table.data.to_csv(out / "table_3_2.csv")
+        (out / "report.txt").write_text(text + "\n")
+        print(f"written to {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``battctl`` console script."""
     ap = argparse.ArgumentParser(prog="battctl", description="Battery-health-conscious power management "
@@ -43,6 +64,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_bench)
     p = sub.add_parser("info", help="print build and runtime information")
     p.set_defaults(func=_cmd_info)
+    p = sub.add_parser("study", help="run a thesis study (pareto: Secs. 3.4-3.5, both Pareto sets and Table 3.2)")
+    p.add_argument("name", choices=["pareto"], help="the study")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--quick", action="store_true", help="coarse grid, 30 cycles (default; a few minutes)")
+    mode.add_argument("--full", action="store_true", help="the thesis's grid and 1,000 cycles (about an hour on 2 cores)")
+    p.add_argument("--health", nargs="+", choices=["film", "ah"], default=["film", "ah"], help="which Pareto sets")
+    p.add_argument("--directory", default=None, help="checkpoint folder (a repeated run resumes from it)")
+    p.add_argument("--out", default=None, help="folder for the datasets, Table 3.2 (CSV) and the report")
+    p.add_argument("--serial", action="store_true", help="run the points in this process (C threads) instead of a pool")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=_cmd_study)
     return ap
 
 
