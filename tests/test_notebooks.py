@@ -16,6 +16,9 @@ CASES = {
     "ch3_phev_sdp.ipynb": ["blending saves", "net generation", "gap at CDCS CS entry"],
     "ch3_battery_size.ipynb": ["blending's saving falls", "their share of the cost gap", "over the beta = 8 limit",
                                "saving ECM", "largest saving", "points run"],
+    "ch3_health.ipynb": ["film Pareto: best alpha", "Ah Pareto: best alpha", "over the physical ceiling",
+                         "units check", "depth of discharge on 2 x US06", "sensitivity: best alpha unchanged",
+                         "DFN evaluations"],
     "ch4_parallel_pack.ipynb": ["share of the DDP reduction", "map (b)", "1C discharge"],
 }
 
@@ -85,3 +88,16 @@ def test_ch3_battery_size_outputs_are_the_full_study_at_todays_defaults():
            "betas": list(st.PRICE_BETAS), "grid": [g.n_omega_e, g.n_v, g.n_soc, g.n_a, g.n_T_e, g.n_T_mg1]}
     for k, v in now.items():
         assert rec[k] == v, f"ch3_battery_size notebook is stale: {k} recorded {rec[k]}, the code gives {v}"
+
+
+def test_ch3_health_outputs_are_the_full_study_at_todays_defaults():
+    """The stored outputs of the Secs. 3.4-3.5 notebook must be the full study at the code's defaults."""
+    from battctl.phev import tradeoff as P
+    from battctl.phev.problem import PHEVGrid
+
+    rec = _recorded("ch3_health.ipynb", "DEFAULTS")
+    g = PHEVGrid()
+    now = {"quick": False, "n": 1000, "step": 0.01, "n_sens": 200, "alphas": list(P.ALPHAS), "seed": P.PARETO_SEED,
+           "grid": [g.n_omega_e, g.n_v, g.n_soc, g.n_a, g.n_T_e, g.n_T_mg1]}
+    for k, v in now.items():
+        assert rec[k] == v, f"ch3_health notebook is stale: {k} recorded {rec[k]}, the code gives {v}"

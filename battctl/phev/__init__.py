@@ -6,7 +6,7 @@ builds the SDP on the admissible sets and the drive-cycle chain (:func:`build_pr
 at the actual state (:func:`simulate_policy`, :class:`PolicyController`),
 :mod:`~battctl.phev.strategies` compares blending with CDCS and sweeps the energy price ratio, and
 :mod:`~battctl.phev.plots` draws them.  :mod:`~battctl.phev.studies` holds Sec. 3.3's studies;
-:mod:`~battctl.phev.pareto` the health-vs-energy Pareto sets of Secs. 3.4-3.5 (:func:`pareto`),
+:mod:`~battctl.phev.tradeoff` the health-vs-energy Pareto sets of Secs. 3.4-3.5 (:func:`pareto`),
 :mod:`~battctl.phev.table32` Table 3.2 (:func:`table_3_2`) and :mod:`~battctl.phev.health_plots` the
 policies' structure (Figs. 3.16-3.21).
 """
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from . import costs
 from .closed_loop import LoopRecord, PolicyController, TripMetrics, running_cost_usd, simulate_policy, trip_metrics
-from .pareto import ParetoSet, pareto, sensitivity
+from .tradeoff import ParetoSet, pareto, sensitivity
 from .problem import CostSpec, PHEVGrid, PHEVProblem, build_problem
 from .strategies import (StrategyComparison, beta_sweep, compare_strategies, generation_break_even,
                          long_trip_comparison, two_ftp72)

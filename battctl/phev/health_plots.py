@@ -1,5 +1,5 @@
 """The structure of the health-conscious policies (thesis Figs. 3.16, 3.17, 3.20, 3.21): the policies of
-:mod:`battctl.phev.pareto` driven on one schedule with the full DFN plant, and what they do.
+:mod:`battctl.phev.tradeoff` driven on one schedule with the full DFN plant, and what they do.
 
 * :func:`structure_runs` drives the policies of several alphas on a trace (default 2 x FTP-72).
 * :func:`describe` measures what the thesis states in words: depth of discharge, the SOC where each
@@ -16,7 +16,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .problem import PHEVGrid
-from .pareto import PARETO_SOC0
+from .tradeoff import PARETO_SOC0
 
 #: The thesis's words for each figure, printed beside ours.
 THESIS_SAYS = {
@@ -41,7 +41,7 @@ def structure_runs(health: str, alphas: Sequence[float], speed_m_s=None, *, grid
     from ..cell.dfn import DFN
     from ..pack.dfn_plant import DFNPackPlant
     from .closed_loop import simulate_policy
-    from .pareto import _film_map, point_policy, sei_parameters
+    from .tradeoff import _film_map, point_policy, sei_parameters
     from .strategies import grid_key, two_ftp72
 
     g = PHEVGrid() if grid is None else grid

@@ -24,7 +24,7 @@ class HealthStudy:
         trade-off beside the thesis's; Table 3.2 beside the thesis's; the time split."""
         import numpy as np
 
-        from .pareto import THESIS_BEST_ALPHA, THESIS_TRADEOFF
+        from .tradeoff import THESIS_BEST_ALPHA, THESIS_TRADEOFF
 
         out = []
         for h, ps in self.sets.items():
@@ -73,13 +73,13 @@ def run(quick: bool = False, healths=("film", "ah"), *, directory=None, executor
     directory : path, optional
         Checkpoint root (``pareto_<health>/`` below it): a repeated run reads its finished points.
     executor, progress
-        Of :func:`battctl.phev.pareto.pareto`.
+        Of :func:`battctl.phev.tradeoff.pareto`.
     grid, n_cycles : optional
         Override the mode's grid and library size.
     table : bool
         Also build Table 3.2 (needs "film").
     """
-    from .pareto import pareto
+    from .tradeoff import pareto
     from .table32 import table_3_2
 
     g = grid if grid is not None else (PHEVGrid.coarse() if quick else PHEVGrid())

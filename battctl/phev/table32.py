@@ -4,7 +4,7 @@ five certification schedules, driven in closed loop with the full DFN plant, bes
 Cycles: 3 x FTP (FTP-72, the schedule of the thesis's Sec. 3.2 comparisons), 3 x US06, 6 x SC03,
 3 x HWFET and 3 x LA92, each from a full pack (SOC 0.95) and a fresh cell.  Film growth is given as the
 DFN's film resistance delta / kappa_P in SI (Ohm m^2 per km) and in the thesis's convention
-(x :data:`~battctl.phev.pareto.THESIS_FILM_FACTOR`, :mod:`battctl.phev.pareto`'s "Units").
+(x :data:`~battctl.phev.tradeoff.THESIS_FILM_FACTOR`, :mod:`battctl.phev.tradeoff`'s "Units").
 
 The economy has a physical ceiling that the table reports beside it: the energy the road takes
 irrecoverably (aerodynamic drag and rolling resistance, eq. 2.36, over the trace; a trip from rest to rest
@@ -111,12 +111,12 @@ def table_3_2(alphas: Sequence[float] = (0.0, 0.84, 1.0), *, grid: Optional[PHEV
     Parameters
     ----------
     alphas : three floats
-        alpha = 0, the best compromise (e.g. :meth:`battctl.phev.pareto.ParetoSet.best_alpha`) and 1; they
+        alpha = 0, the best compromise (e.g. :meth:`battctl.phev.tradeoff.ParetoSet.best_alpha`) and 1; they
         sit beside the thesis's 0, 0.84 and 1 in that order.
     grid : PHEVGrid, optional
         The SDP grid (default the thesis's).
     sei, k_scale
-        The SEI set and rate factor of :func:`battctl.phev.pareto.pareto` (map and plant).
+        The SEI set and rate factor of :func:`battctl.phev.tradeoff.pareto` (map and plant).
     cycles : sequence of (label, schedule, repetitions)
         Default :data:`CYCLES`; a label not in :data:`THESIS` gets NaN thesis columns.
     soc0 : float
@@ -135,7 +135,7 @@ def table_3_2(alphas: Sequence[float] = (0.0, 0.84, 1.0), *, grid: Optional[PHEV
 
     from ..cell.dfn import DFN
     from .evaluate import evaluate
-    from .pareto import THESIS_FILM_FACTOR, point_policy, sei_parameters
+    from .tradeoff import THESIS_FILM_FACTOR, point_policy, sei_parameters
     from .strategies import grid_key
 
     al = tuple(as_float(a, "alphas", lo=0.0, hi=1.0) for a in alphas)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from battctl.phev import health_plots as hp
-from battctl.phev import pareto as P
+from battctl.phev import tradeoff as P
 from battctl.phev import table32 as T
 from battctl.phev.problem import CostSpec, PHEVGrid
 from battctl.phev.strategies import grid_key
@@ -199,3 +199,19 @@ def test_sensitivity_to_a_scaled_rate_constant_keeps_the_set_and_scales_the_film
     assert r["economy_ratio_alpha1"] == pytest.approx(1.0, abs=2e-3)
     with pytest.raises(ValueError, match="alphas"):
         P.sensitivity(ps, alphas=(0.3,), n_cycles=8)
+
+
+def test_report_and_command_line(film_set, capsys):
+    from battctl.cli import build_parser
+    from battctl.phev.health_study import HealthStudy
+
+    _, ps = film_set
+    text = HealthStudy({"film": ps}, None, {"total_s": 1.0}).report()
+    assert f"best alpha {ps.best_alpha():g}" in text and "thesis 0.84" in text and "DFN evaluations" in text
+    args = build_parser().parse_args(["study", "pareto", "--full", "--health", "ah"])
+    assert args.full and args.health == ["ah"]
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["study", "pareto", "--quick", "--full"])
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["study", "pareto", "--health", "soot"])
+    capsys.readouterr()

@@ -1,5 +1,5 @@
-"""Sections 3.4-3.5 of the thesis: health-conscious power management, the battery-health-vs-energy
-Pareto sets (Figs. 3.14, 3.15, 3.18, 3.19) and their best compromise.
+"""Sections 3.4-3.5 of the thesis: health-conscious power management, the trade-off between battery health
+and energy: the Pareto sets (Figs. 3.14, 3.15, 3.18, 3.19) and their best compromise.
 
 Fig. 3.12's procedure: the admissible sets come from the full model (the DFN battery table,
 :func:`battctl.vehicle.dfn_feasibility.default_dfn_feasibility`), the SDP is solved on the ECM with the
