@@ -111,6 +111,8 @@ def test_bad_arguments_are_named():
         P.sei_parameters("ramadass2004", -1.0)
     with pytest.raises(ValueError, match="alphas"):
         T.table_3_2((0.0, 1.0))
+    with pytest.raises(ValueError, match="alphas"):
+        T.table_3_2((0.0, 1.0, 1.0))
 
 
 def test_a_scaled_film_map_gives_the_same_normalised_cost_and_policy():

@@ -23,6 +23,7 @@ THESIS_SAYS = {
     "3.16": "SEI-only (alpha = 0) depletes fast, then sustains charge; the mixed policy depletes to 50-60 % and "
             "then blends; energy-only rations charge over the trip.",
     "3.20": "Ah-only (alpha = 0) uses about 5 % depth of discharge.",
+    "3.17": "The health-conscious policies operate where the map is low: lower SOC and gentler charging.",
     "3.21": "Health-conscious policies move power from the battery to the engine.",
 }
 
@@ -62,7 +63,8 @@ def _runs(runs: dict):
 
 
 def describe(runs: dict, cs_threshold: float = 0.3):
-    """What each run does, as numbers (a pandas DataFrame over alpha): SOC start, minimum and end, depth
+    """What each run does, as numbers (a pandas DataFrame over alpha): SOC start, minimum, end and mean, the
+    share of steps charging the cell and the mean charge current then [A], depth
     of discharge (largest minus smallest SOC), time of first SOC below ``cs_threshold`` [s] (NaN: never),
     engine-on share of the time, mean engine and battery power when on / nonzero [kW], and film growth
     per km [m/km] (the DFN's)."""
@@ -75,7 +77,10 @@ def describe(runs: dict, cs_threshold: float = 0.3):
         pe = sim.engine_torque_Nm * sim.omega_e_mid
         on = pe > 1.0
         km = sim.distance_m / 1000.0
+        chg = sim.cell_current_A < 0
         rows.append({"alpha": a, "soc_start": float(soc[0]), "soc_min": float(soc.min()), "soc_end": float(soc[-1]),
+                     "soc_mean": float(sim.soc.mean()), "charge_share": float(chg.mean()),
+                     "charge_A_mean": float(-sim.cell_current_A[chg].mean()) if chg.any() else 0.0,
                      "depth_of_discharge": float(soc.max() - soc.min()),
                      "first_cs_s": float(below[0] * sim.dt_s) if below.size else np.nan,
                      "engine_on_share": float(on.mean()),

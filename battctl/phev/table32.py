@@ -139,8 +139,8 @@ def table_3_2(alphas: Sequence[float] = (0.0, 0.84, 1.0), *, grid: Optional[PHEV
     from .strategies import grid_key
 
     al = tuple(as_float(a, "alphas", lo=0.0, hi=1.0) for a in alphas)
-    if len(al) != 3:
-        raise ValueError(f"alphas: expected three weights (0, the best, 1), got {len(al)}")
+    if len(al) != 3 or len(set(al)) != 3:
+        raise ValueError(f"alphas: expected three distinct weights (0, the best, 1), got {al}")
     if not cycles:
         raise ValueError("cycles: no cycles given")
     g = PHEVGrid() if grid is None else grid
