@@ -473,7 +473,10 @@ def pareto(health: str = "film", alphas: Sequence[float] = ALPHAS, *, refine_ste
     todo = al
     for r in range(as_positive_int(max_rounds, "max_rounds") + 1):
         sub = None if root is None else root / f"round{r}"
-        raw = sweep(pareto_point, {"alpha": todo, **{k: [v] for k, v in const.items()}}, executor=executor,
+        # a round of one point on the default pool would leave all but one core idle: run it here, where
+        # the evaluation uses every C thread (the rows are the same for any thread count)
+        ex = "serial" if executor == "process" and len(todo) == 1 else executor
+        raw = sweep(pareto_point, {"alpha": todo, **{k: [v] for k, v in const.items()}}, executor=ex,
                     checkpoint=sub, progress=progress, on_error="raise")
         raw = raw.squeeze(list(const), drop=True)
         part = xr.Dataset({v: (("alpha", "cycle"), raw[v].values) for v in KEEP},
