@@ -211,3 +211,12 @@ def test_loader_errors(tmp_path, monkeypatch):
     monkeypatch.setenv(bc.standard.ENV_VAR, str(tmp_path / "nope"))
     with pytest.raises(FileNotFoundError, match="BATTCTL_CYCLES_DIR"):
         bc.load_cycle("udds")
+
+
+def test_an_empty_csv_is_a_clear_error_naming_the_file(tmp_path):
+    from battctl.cycles.trace import read_cycle_csv
+
+    p = tmp_path / "empty.csv"
+    p.write_text("")
+    with pytest.raises(ValueError, match="path: empty.csv is empty"):
+        read_cycle_csv(p)

@@ -285,12 +285,21 @@ def test_unreachable_inputs_give_limits_or_solver_error_with_partial():
     with pytest.raises(SolverError) as info:
         simulate(model, [Rest(10.0), CC(5000.0)], soc0=0.5)
     assert info.value.t_reached == pytest.approx(10.0) and info.value.partial.termination[0] == "end"
-    # an unreachable voltage cannot be made consistent: SolverError keeping what came before
+    # an inconsistent current after a finished step: SolverError keeping what came before
     with pytest.raises(SolverError) as info:
-        simulate(model, [CC(2.3, duration_s=60), CV(50.0, duration_s=60)], soc0=0.5)
+        simulate(model, [CC(2.3, duration_s=60), CC(5000.0)], soc0=0.5)
     part = info.value.partial
     assert part.termination[0] == "end" and part.time_s[-1] >= 60.0 - 1e-9
     assert info.value.t_reached == pytest.approx(60.0)
+    # a voltage hold outside the cell's window is refused before anything runs (issue 16: 0 V and -5 V
+    # holds used to drain the cell to SOC 0)
+    for v in (50.0, 0.0, -5.0):
+        with pytest.raises(ValueError, match="voltage_V"):   # 50 V: outside the window; 0, -5 V: not > 0
+            simulate(model, [CC(2.3, duration_s=60), CV(v, duration_s=60)], soc0=0.5)
+    with pytest.raises(ValueError, match="CV.voltage_V: 50 V is outside the cell's window"):
+        simulate(model, [CV(50.0, duration_s=60)], soc0=0.5)
+    with pytest.raises(ValueError, match="Profile.values: 1 V is outside"):
+        simulate(model, Profile(np.array([3.3, 1.0]), dt_s=1.0, kind="voltage"), soc0=0.5)
     # a power beyond the cell: the cut-off at once (P = V I reached at 2.0 V), or no state at all
     res = simulate(model, CP(500.0, duration_s=60), soc0=0.5)
     assert res.termination == ["voltage_min"] and res.voltage_V[-1] == pytest.approx(2.0, abs=1e-6)
@@ -337,8 +346,18 @@ def test_step_solver_error_keeps_the_state_reached_and_simulator_recovers():
     sim = model.simulator(0.5)
     sim.step(5.0, current_A=1.0)
     with pytest.raises(SolverError) as info:
-        sim.step(1.0, voltage_V=50.0)
+        sim.step(1.0, current_A=5000.0)
     assert info.value.partial.t_s == pytest.approx(5.0) and info.value.t_reached == pytest.approx(5.0)
+    for v in (50.0, 0.0, -5.0):
+        with pytest.raises(ValueError, match="voltage_V.*outside the cell's window"):
+            sim.step(1.0, voltage_V=v)
+    with pytest.raises(ValueError, match="v_max_V.*empty"):
+        sim.step(1.0, current_A=1.0, v_min_V=3.0, v_max_V=2.5)
+    snap = sim.snapshot()
+    for bad in (float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="snap.t_s"):
+            sim.restore(type(snap)(bad, snap.state))
+    assert sim.t_s == pytest.approx(5.0)   # nothing of the refused calls reached the solver
     st = sim.step(1.0, current_A=1.0)  # the simulator is still usable
     assert st.limit is None and st.t_s == pytest.approx(6.0)
 

@@ -205,8 +205,9 @@ class Simulator:
         """Return to a saved state; the next step recomputes consistent algebraic variables."""
         if not isinstance(snap, Snapshot):
             raise TypeError(f"snap: expected Snapshot, got {type(snap).__name__}")
+        t = as_float(snap.t_s, "snap.t_s")
         y = as_array(snap.state, "snap.state", shape=(self.model.n_states,))
-        _core.dfn_set_state(self._cap, float(snap.t_s), y)
+        _core.dfn_set_state(self._cap, t, y)
 
     @property
     def soc(self) -> float:
@@ -253,7 +254,10 @@ class Simulator:
         vmin = c.v_min_V if v_min_V is None else as_float(v_min_V, "v_min_V")
         vmax = c.v_max_V if v_max_V is None else as_float(v_max_V, "v_max_V")
         if kind == "voltage":
+            _check_hold(value, c, "voltage_V")
             vmin = vmax = _NAN
+        elif not vmax > vmin:
+            raise ValueError(f"v_max_V: the voltage window is empty ({vmin} V .. {vmax} V)")
         smin = _NAN if soc_min is None else as_float(soc_min, "soc_min")
         smax = _NAN if soc_max is None else as_float(soc_max, "soc_max")
         try:
@@ -295,6 +299,16 @@ def _stats_dict(st) -> dict:
     return dict(zip(_core.DFN_STATS, (int(v) for v in st)))
 
 
+def _check_hold(volts, cell: CellParameters, name: str) -> None:
+    """A voltage hold must lie in the cell's window: outside it the cell is driven to a state it cannot
+    reach (or drained through the cut-offs it is meant to respect)."""
+    v = np.atleast_1d(np.asarray(volts, dtype=float))
+    bad = (v < cell.v_min_V) | (v > cell.v_max_V)
+    if bad.any():
+        raise ValueError(f"{name}: {float(v[bad][0]):g} V is outside the cell's window "
+                         f"[{cell.v_min_V:g}, {cell.v_max_V:g}] V")
+
+
 def _step_schedule(step: Step, cell: CellParameters, t0: float, n_out: int, period: Optional[float]):
     """(seg_t, seg_mode, seg_val, t_out, limits) for one experiment step starting at t0."""
     vmin, vmax = cell.v_min_V, cell.v_max_V
@@ -306,6 +320,8 @@ def _step_schedule(step: Step, cell: CellParameters, t0: float, n_out: int, peri
         seg_mode = np.full(n, mode, dtype=np.int32)
         seg_val = step.values
         t_out = seg_t if period is None else t0 + np.arange(0, step.duration_s + 1e-9 * step.duration_s, period)
+        if step.kind == "voltage":
+            _check_hold(step.values, cell, "Profile.values")
         lim = _limits() if step.kind == "voltage" else _limits(vmin, vmax)
         return seg_t, seg_mode, seg_val, t_out, lim
     if isinstance(step, Rest):
@@ -331,6 +347,7 @@ def _step_schedule(step: Step, cell: CellParameters, t0: float, n_out: int, peri
         smax = step.until_soc if (step.until_soc is not None and P < 0) else _NAN
         mode, val, lim = _MODES["power"], P, _limits(lo, hi, smin, smax)
     elif isinstance(step, CV):
+        _check_hold(step.voltage_V, cell, "CV.voltage_V")
         dur = step.duration_s if step.duration_s is not None else 24 * 3600.0
         imin = _NAN if step.until_current_A is None else step.until_current_A
         mode, val, lim = _MODES["voltage"], step.voltage_V, _limits(imin=imin)

@@ -254,7 +254,10 @@ def read_cycle_csv(path, name: Optional[str] = None, **kwargs) -> DriveCycle:
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"path: no such file {p}")
-    df = pd.read_csv(p)
+    try:
+        df = pd.read_csv(p)
+    except pd.errors.EmptyDataError:
+        raise ValueError(f"path: {p.name} is empty (expected a time_s column and a speed column)") from None
     cols = {c.strip().lower(): c for c in df.columns}
     if "time_s" not in cols:
         raise ValueError(f"path: {p.name} has no 'time_s' column (columns: {list(df.columns)})")
