@@ -39,10 +39,7 @@ def table_library(cycles: Sequence = CYCLES):
     from .. import cycles as bc
     from ..cycles.sample import CycleLibrary
 
-    traces = []
-    for label, name, n in cycles:
-        c = bc.load_cycle(name).repeat(int(n))
-        traces.append(c)
+    traces = [bc.load_cycle(name).repeat(int(n)) for _, name, n in cycles]
     return CycleLibrary(traces, np.array([c.duration_s for c in traces]),
                         np.array([c.total_distance_m for c in traces]), np.zeros(len(traces), dtype=bool),
                         seed=0, dt_s=float(traces[0].dt_s), chain_hash="table-3.2")
@@ -56,15 +53,14 @@ def economy_ceiling_km_per_usd(speed_m_s, vehicle) -> float:
     speed_m_s : array (N,)
         Speed trace [m/s] at the vehicle's time step.
     vehicle : VehicleParams
-        Mass, drag, frontal area, rolling resistance of eq. 2.36.
+        Its road load (:meth:`~battctl.vehicle.params.VehicleParams.road_force_N`, eq. 2.36 or the given
+        A + B v + C v^2).
     """
     from ..vehicle.simulate import ELECTRICITY_USD_PER_KWH, GRID_EFFICIENCY
 
     v = np.asarray(speed_m_s, dtype=float)
     dt = float(vehicle.time_step_s)
-    f = 0.5 * vehicle.air_density_kg_m3 * vehicle.drag_coefficient * vehicle.frontal_area_m2 * v * v \
-        + vehicle.rolling_coefficient * vehicle.mass_kg * vehicle.gravity_m_s2 * (v > 0)
-    e_J = float(np.sum(f * v) * dt)
+    e_J = float(np.sum(vehicle.road_force_N(v) * v) * dt)
     km = float(np.sum(v) * dt) / 1000.0
     return km / (e_J / 3.6e6 / GRID_EFFICIENCY * ELECTRICITY_USD_PER_KWH)
 
