@@ -52,6 +52,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .._validate import as_float, as_positive_int
+from . import costs as C
 from .problem import CostSpec, PHEVGrid, PHEVProblem
 
 HEALTHS = ("film", "ah")
@@ -266,9 +267,9 @@ class ParetoSet:
         kappa = float(self.meta.get("kappa_S_m", 1.0))
         for k, a in enumerate(self.alphas):
             r = {"alpha": a}
-            # ratio of means: se of R = sum(x)/sum(y) from the residuals x_i - R y_i
-            se = {"km_per_usd": e_m[k] * np.std(usd[k] - km[k] / e_m[k], ddof=1) / np.sqrt(n) / np.mean(km[k] / e_m[k]),
-                  "health": np.std(h[k] - h_m[k] * km[k], ddof=1) / np.sqrt(n) / np.mean(km[k])}
+            # ratio of means R = sum(x) / sum(y): s.e. std(x_i - R y_i) / (sqrt(n) mean(y)) (delta method)
+            se = {"km_per_usd": np.std(km[k] - e_m[k] * usd[k], ddof=1) / (np.sqrt(n) * np.mean(usd[k])),
+                  "health": np.std(h[k] - h_m[k] * km[k], ddof=1) / (np.sqrt(n) * np.mean(km[k]))}
             for name, var, m in (("km_per_usd", "km_per_usd", e_m[k]), ("health", self.metric, h_m[k])):
                 x = np.asarray(self.data[var].values[k], dtype=float)
                 x = x[np.isfinite(x)]
@@ -546,9 +547,9 @@ def sensitivity(base: ParetoSet, variants: Sequence = SENSITIVITY, *, alphas: Op
     sel = [int(np.argmin(np.abs(base.alphas - a))) for a in al]
     sub = ParetoSet(base.data.isel(alpha=sel, cycle=slice(0, n)), "film", base.meta)
     prob = _problem(levels)
-    fm0 = _film_map(levels, attrs["sei"], float(attrs["k_scale"]))
-    h0 = prob.health_cost("film", fm0)
-    n0 = (h0 - h0.min()) / (h0.max() - h0.min())
+    normalised = lambda h: C.normalise(h, C.value_range(h, "c_health"), "c_health")   # noqa: E731  (eq. 3.6)
+    n0 = normalised(prob.health_cost("film", _film_map(levels, attrs["sei"], float(attrs["k_scale"]))))
+    base_pols = [point_policy(a, "film", levels, attrs["sei"], float(attrs["k_scale"]), cache)[1] for a in sub.alphas]
     rows, sets = [], {}
     e_b, h_b = sub.means()
     for sei, k in variants:
@@ -559,16 +560,13 @@ def sensitivity(base: ParetoSet, variants: Sequence = SENSITIVITY, *, alphas: Op
         if not np.array_equal(ps.data["distance_km"].values, sub.data["distance_km"].values):
             raise RuntimeError("sensitivity: the variant's cycles are not base's first cycles (another library?)")
         sets[(sei, k)] = ps
-        h = prob.health_cost("film", _film_map(levels, sei, float(k)))
-        agree = []
-        for a in sub.alphas:
-            pa = point_policy(a, "film", levels, attrs["sei"], float(attrs["k_scale"]), cache)[1]
-            pb = point_policy(a, "film", levels, sei, float(k), cache)[1]
-            agree.append(float(np.mean(pa.policy == pb.policy)))
+        nh = normalised(prob.health_cost("film", _film_map(levels, sei, float(k))))
+        agree = [float(np.mean(pa.policy == point_policy(a, "film", levels, sei, float(k), cache)[1].policy))
+                 for a, pa in zip(sub.alphas, base_pols)]
         e, hh = ps.means()
         i0, i1 = list(sub.alphas).index(0.0), list(sub.alphas).index(1.0)
         rows.append({"sei": sei, "k_scale": k,
-                     "max_normalised_cost_change": float(np.max(np.abs((h - h.min()) / (h.max() - h.min()) - n0))),
+                     "max_normalised_cost_change": float(np.max(np.abs(nh - n0))),
                      "policy_agreement": float(np.mean(agree)), "best_alpha": ps.best_alpha(),
                      "best_alpha_base": sub.best_alpha(),
                      "max_distance_change": float(np.max(np.abs(ps.distance() - sub.distance()))),
