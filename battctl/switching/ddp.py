@@ -41,10 +41,17 @@ def multi_configs(n_cells: int) -> list[int]:
     return [c for c in range(1, 1 << n_cells) if c & (c - 1)]
 
 
+#: Interpolation weights within 1e-6 of 0 or 1 are rounded to them (an error of at most 1e-6 node): a next state that lands on a node
+#: up to rounding must not mix in its neighbour, whose value may be infinite (a hard terminal condition).
+SNAP = 1e-6
+
+
 def _locate(ax: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     x = np.clip(x, ax[0], ax[-1])
     i = np.clip(np.searchsorted(ax, x, side="right") - 1, 0, len(ax) - 2)
-    return i.astype(np.int64), (x - ax[i]) / (ax[i + 1] - ax[i])
+    t = (x - ax[i]) / (ax[i + 1] - ax[i])
+    t = np.where(t < SNAP, 0.0, np.where(t > 1.0 - SNAP, 1.0, t))
+    return i.astype(np.int64), t
 
 
 def _violation(x, lo, hi):
@@ -91,7 +98,7 @@ def build_tables(pack: SwitchedCells, axes: tuple[np.ndarray, ...], pack_current
         on = np.full(m, i0)
         rest = pack.dt_s * pack.film_map.rate(ax, zero) * NM
         per["film_rest"][j, :m] = rest
-        ok = pack.feasible(ax[:, None], on[:, None])
+        ok = pack.feasible(ax[:, None], on[:, None]) & bool(pack.allowed(1 << j))
         dfilm = np.full(m, np.inf)
         dfilm[ok] = pack.dt_s * pack.film_map.rate(ax[ok], on[ok]) * NM - rest[ok]
         per["dfilm_on"][j, :m] = dfilm
@@ -115,7 +122,7 @@ def build_tables(pack: SwitchedCells, axes: tuple[np.ndarray, ...], pack_current
     mc = np.full((S, len(multi)), np.inf)
     for col, c in enumerate(multi):
         cur, volt = pack.split(mesh, np.full(S, c), np.full(S, i0))
-        ok = pack.feasible(mesh, cur)
+        ok = pack.feasible(mesh, cur) & bool(pack.allowed(c))
         film = np.zeros(S)
         for j in range(n):  # same summation order as the kernel
             film = film + pack.dt_s * pack.film_map.rate(mesh[:, j], np.where(ok, cur[:, j], 0.0)) * NM
@@ -258,20 +265,37 @@ class DDPSolver:
         """Raise if the horizon cannot bring ``soc0`` to the target (see :func:`check_horizon`)."""
         check_horizon(self.pack, soc0, pack_current_A)
 
-    def _backward(self, i0: np.ndarray, forced) -> tuple[np.ndarray, np.ndarray, dict]:
+    def _backward(self, i0: np.ndarray, forced, progress: bool = False) -> tuple[np.ndarray, np.ndarray, dict]:
+        from tqdm.auto import tqdm
+
         t0 = time.perf_counter()
         values, step_table = np.unique(i0, return_inverse=True)
+        step_table = step_table.astype(np.int32)
         problem = self.problem(values)
-        terminal = self.terminal()
+        value = self.terminal()
         t1 = time.perf_counter()
-        v0, pol = _core.ddp_backward(problem, step_table.astype(np.int32), forced, terminal, get_num_threads())
+        K = len(i0)
+        # the recursion runs in chunks of steps, each chunk's V_k the next one's terminal, so that a
+        # bar can follow it; the chunks' policies are the rows of the whole horizon's
+        chunk = K if not progress else max(1, -(-K // 50))
+        pol = np.empty((K, int(np.prod(self.shape))), dtype=np.uint8)
+        with tqdm(total=K, desc="DDP", unit="step", disable=None if progress else True) as bar:
+            for k1 in range(K, 0, -chunk):
+                k0 = max(0, k1 - chunk)
+                f = None if forced is None else np.ascontiguousarray(forced[k0:k1])
+                value, pol[k0:k1] = _core.ddp_backward(problem, np.ascontiguousarray(step_table[k0:k1]), f, value,
+                                                      get_num_threads())
+                bar.update(k1 - k0)
         t2 = time.perf_counter()
-        return v0.reshape(self.shape), pol.reshape((len(i0),) + self.shape), {"tables": t1 - t0, "backward": t2 - t1}
+        return value.reshape(self.shape), pol.reshape((K,) + self.shape), {"tables": t1 - t0, "backward": t2 - t1}
 
-    def solve(self, pack_current_A) -> DDPSolution:
-        """Backward recursion over the horizon of ``pack_current_A`` (one value per step [A])."""
+    def solve(self, pack_current_A, *, progress: bool = False) -> DDPSolution:
+        """Backward recursion over the horizon of ``pack_current_A`` (one value per step [A]).
+
+        ``progress`` shows a tqdm bar over the steps (only on a terminal).
+        """
         i0 = as_array(pack_current_A, "pack_current_A", ndim=1, min_size=1)
-        v0, pol, secs = self._backward(i0, None)
+        v0, pol, secs = self._backward(i0, None, progress)
         return DDPSolution(self.pack, self.axes, v0, pol, i0.copy(), secs)
 
     def evaluate(self, pack_current_A, configs) -> np.ndarray:
@@ -285,5 +309,7 @@ class DDPSolver:
         if configs.shape != i0.shape or configs.dtype.kind not in "iu" or configs.min() < 0 \
                 or configs.max() >= self.pack.n_configs:
             raise ValueError(f"configs: expected {len(i0)} integers in [0, {self.pack.n_configs})")
+        if not np.all(self.pack.allowed(configs)):
+            raise ValueError(f"configs: the schedule connects a disabled cell {self.pack.disabled}")
         v0, _, _ = self._backward(i0, configs.astype(np.int32))
         return v0

@@ -12,7 +12,14 @@ circulating current uses its discharge resistance; the split is solved by updati
 until none changes (at most N + 1 passes).  SOC follows eqs. 2.29-2.30,
 z_j' = z_j - i_j dt / Q.  The stage cost of eq. 4.1 is the film thickness grown in the step,
 dt * sum_j rate(z_j, i_j) (disconnected cells grow at their rest rate), plus the soft SOC and
-voltage constraints g_z of eq. 4.6; the terminal cost is alpha_N ||z_N - target||^2.
+voltage constraints g_z of eq. 4.6; the terminal cost is alpha_N ||z_N - target||^2 (``terminal="soft"``,
+eq. 4.1 as printed) or, with ``terminal="hard"``, zero within ``terminal_tol`` of the target and
+infinite elsewhere: the schedules compared in Table 4.1 then end at the same SOC, which a soft
+penalty does not guarantee (alpha_N = 1e3 lets the optimum stop one grid node short of 0.95 and
+count the missing charge as saved film).
+
+Cells listed in ``disabled`` keep their switch open: configurations connecting them are infeasible
+(used to check that an N-cell pack with one cell held out is the (N-1)-cell pack).
 """
 from __future__ import annotations
 
@@ -53,6 +60,12 @@ class SwitchedCells:
     max_current_A : float
         Largest cell current magnitude allowed [A]; configurations needing more are infeasible.
         Defaults to the film map's current range.
+    terminal : {"soft", "hard"}
+        Terminal condition: eq. 4.1's penalty, or every cell within ``terminal_tol`` of the target.
+    terminal_tol : float
+        Largest |z_N - target| of a hard terminal condition (SOC units).
+    disabled : tuple of int
+        Cells whose switch is held open.
     """
 
     cell: CellECM
@@ -66,6 +79,9 @@ class SwitchedCells:
     soc_limits: tuple = (0.05, 0.98)
     voltage_limits_V: tuple = (2.0, 3.6)
     max_current_A: float | None = None
+    terminal: str = "soft"
+    terminal_tol: float = 1e-6
+    disabled: tuple = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.cell, CellECM):
@@ -81,6 +97,14 @@ class SwitchedCells:
             as_float(getattr(self, name), name, lo=0.0)
         if self.max_current_A is not None:
             as_float(self.max_current_A, "max_current_A", lo=0.0, lo_open=True)
+        if self.terminal not in ("soft", "hard"):
+            raise ValueError(f"terminal: expected 'soft' or 'hard', got {self.terminal!r}")
+        as_float(self.terminal_tol, "terminal_tol", lo=0.0, hi=0.5)
+        if not isinstance(self.disabled, tuple) or any(
+                isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 0 <= j < n for j in self.disabled):
+            raise ValueError(f"disabled: expected a tuple of cell indices in [0, {n}), got {self.disabled!r}")
+        if len(set(self.disabled)) == n:
+            raise ValueError("disabled: at least one cell must be switchable")
 
     @property
     def n_configs(self) -> int:
@@ -92,6 +116,15 @@ class SwitchedCells:
         """Largest admissible cell current magnitude [A]."""
         lim = min(-self.film_map.current_A[0], self.film_map.current_A[-1])
         return lim if self.max_current_A is None else min(lim, self.max_current_A)
+
+    @property
+    def disabled_mask(self) -> int:
+        """Bit mask of the cells held open."""
+        return sum(1 << int(j) for j in set(self.disabled))
+
+    def allowed(self, config) -> np.ndarray:
+        """True for configurations that connect no disabled cell."""
+        return np.asarray(config, dtype=np.int64) & self.disabled_mask == 0
 
     def connected(self, config) -> np.ndarray:
         """Boolean mask (..., N) of connected cells for integer configurations."""
@@ -135,8 +168,13 @@ class SwitchedCells:
         return film + self.alpha_soc * zviol ** 2 + self.alpha_voltage * vviol ** 2
 
     def terminal_cost(self, soc) -> np.ndarray:
-        """alpha_N ||z_N - target||^2 [nm]."""
-        return self.alpha_terminal * np.sum((np.asarray(soc) - self.soc_target) ** 2, axis=-1)
+        """alpha_N ||z_N - target||^2 [nm]; with a hard terminal condition, inf where a cell misses
+        the target by more than ``terminal_tol``."""
+        miss = np.asarray(soc, dtype=float) - self.soc_target
+        cost = self.alpha_terminal * np.sum(miss ** 2, axis=-1)
+        if self.terminal == "hard":
+            cost = np.where(np.all(np.abs(miss) <= self.terminal_tol, axis=-1), cost, np.inf)
+        return cost
 
     def next_soc(self, soc, current_A) -> np.ndarray:
         """SOC after one step, eqs. 2.29-2.30."""
@@ -211,6 +249,8 @@ def simulate_schedule(pack: SwitchedCells, soc0: Sequence[float], pack_current_A
     cost = 0.0
     for k in range(K):
         c = int(configs[k]) if configs is not None else int(policy(k, z))
+        if not pack.allowed(c):
+            raise ValueError(f"configs: step {k} (config {c}) connects a disabled cell {pack.disabled}")
         i, v = pack.split(z, c, i0[k])
         if not pack.feasible(z, i):
             raise ValueError(f"configs: step {k} (config {c}) needs cell currents {i} A, beyond the "
