@@ -16,14 +16,23 @@ Schemes (thesis Section 4.4, 1C pack charge from SOC 0.1 to 0.95, 10-s steps, 15
 * delayed standard (for the share of the reduction due to delaying the charge): every switch open
   until the last possible step, then all closed -- the standard scheme shifted to the end.
 
-Film buildup is reported as film resistance, delta R_film = sum_j delta_film,j / kappa_P [Ohm m^2]
-(eq. 2.22's film term), summed over the cells.
+Equal terminal conditions: every scheme ends with every cell at the target SOC.  The DDP uses a hard
+terminal condition (``Ch4Options.terminal = "hard"``: grid states that cannot reach the target within
+1e-6 are infeasible); eq. 4.1's soft penalty with alpha_N = 1e3 let the optimum stop one grid node
+short of 0.95 and count the missing charge as saved film (``terminal="soft"`` keeps that reading).
+Each table reports the largest terminal miss.
 
-Discharge (Figs. 4.8-4.9): the formulation is the charge one with a 1C discharge current, but a
-load's current must be delivered, which the soft terminal cost alone does not force (config 0
-would "wait").  Documented choice: the horizon is exactly the time to bring both cells from
-``soc0`` to the terminal target (0.1, symmetric to the charge case) and alpha_N is 1e5 nm (one idle
-step then costs ~0.8 nm, against ~1e-3 nm of film saved), so waiting is never optimal.
+Film buildup is reported as film resistance, delta R_film = sum_j delta_film,j / kappa_P [Ohm m^2]
+(eq. 2.22's film term), summed over the cells, in SI and in the thesis's convention: Table D.1 prints
+M_P = 73000 where the SI molar mass is 0.073 kg/mol (10^6 on delta) and Table 4.1 is printed in
+"mOhm/m^2" (10^3), so a thesis number is :data:`THESIS_FILM_FACTOR` x the SI value in Ohm m^2.
+
+Discharge (Figs. 4.8-4.9).  The thesis: "The problem is formulated exactly as before, except now we
+apply a 2.3A discharge current input" (Sec. 4.4.4).  Our reading: the same objective (eq. 4.1),
+dynamics, constraints and terminal condition, with +2.3 A; the target is SOC 0.1 (the charge case's
+start, symmetric) and the horizon is exactly the time the load needs to take both cells from
+``soc0`` to it.  A load's current must be delivered, and with that horizon and the hard terminal
+condition every step must carry it (waiting leaves charge the horizon can no longer remove).
 
 Thesis numbers are in :data:`THESIS` (from ``docs/TARGETS.md``, Table 4.1 and Sections 4.4.3-4.4.5).
 """
@@ -37,6 +46,7 @@ import numpy as np
 from .._validate import as_float, as_positive_int
 from ..cell.ecm import CellECM
 from ..cell.options import DFNOptions, Mesh
+from .cases import CellCase
 from .ddp import DDPSolution, DDPSolver, soc_grid
 from .heuristic import HeuristicRule, extract_rule
 from .model import NM, SwitchedCells, Trajectory, simulate_schedule
@@ -56,6 +66,9 @@ THESIS = {
 }
 
 SCHEMES = ("standard", "ddp", "heuristic")
+
+#: A thesis Table 4.1 number per SI Ohm m^2 of film resistance (10^6 from M_P = 73000, 10^3 from "milli").
+THESIS_FILM_FACTOR = 1e9
 
 
 @dataclass(frozen=True)
@@ -84,6 +97,10 @@ class Ch4Options:
     dfn : DFNOptions
         Mesh and tolerances of the full model (the parallel cells run on IDA:
         :class:`battctl.cell.parallel.ParallelCells`).
+    terminal : {"hard", "soft"}
+        Terminal condition of the DDP (see the module docstring; "soft" is eq. 4.1 with alpha_N = 1e3).
+    progress : bool
+        Show bars on the DDP solves and the study loops (only on a terminal).
     """
 
     soc_step: float = 1.0 / 720.0
@@ -93,6 +110,8 @@ class Ch4Options:
     soc0: tuple = (0.1, 0.1)
     family: int = 6
     dfn: DFNOptions = field(default_factory=lambda: DFNOptions(integrator="ida"))
+    terminal: str = "hard"
+    progress: bool = False
 
     def __post_init__(self) -> None:
         soc_grid(as_float(self.soc_step, "soc_step", lo=0.0, lo_open=True, hi=0.1))
@@ -104,6 +123,8 @@ class Ch4Options:
             raise ValueError(f"soc0: expected two cells' SOC, got {self.soc0!r}")
         if not isinstance(self.dfn, DFNOptions):
             raise TypeError(f"dfn: expected DFNOptions, got {type(self.dfn).__name__}")
+        if self.terminal not in ("hard", "soft"):
+            raise ValueError(f"terminal: expected 'hard' or 'soft', got {self.terminal!r}")
 
     @classmethod
     def quick(cls) -> "Ch4Options":
@@ -127,13 +148,22 @@ def default_cell() -> CellECM:
 
 
 def control_pack(variant: str = "dfn", *, cell: Optional[CellECM] = None, n_cells: int = 2, dt_s: float = 10.0,
-                 **kwargs) -> SwitchedCells:
+                 case: Optional[CellCase] = None, **kwargs) -> SwitchedCells:
     """The control model of Chapter 4 on the DFN-built film map ``variant`` ("dfn", "no_rest_discharge"
-    = Fig. 4.10(a), "bashash2011" = Fig. 4.10(b)); ``kwargs`` go to :class:`SwitchedCells`."""
+    = Fig. 4.10(a), "bashash2011" = Fig. 4.10(b)), of the default cell or of ``case`` (its ECM and
+    maps; ``cell`` must then be left unset); ``kwargs`` go to :class:`SwitchedCells`."""
     from ..aging.build import default_film_map
 
+    if case is not None:
+        if cell is not None:
+            raise ValueError("cell: a case brings its own ECM; leave cell unset")
+        return SwitchedCells(case.ecm, case.film_map(variant), n_cells=n_cells, dt_s=dt_s, **kwargs)
     return SwitchedCells(cell if cell is not None else default_cell(), default_film_map(variant),
-                        n_cells=n_cells, dt_s=dt_s, **kwargs)
+                         n_cells=n_cells, dt_s=dt_s, **kwargs)
+
+
+def _terminal(options: "Ch4Options") -> dict:
+    return {"terminal": options.terminal}
 
 
 def pack_current(pack: SwitchedCells, options: Ch4Options, sign: float = -1.0, steps: Optional[int] = None):
@@ -165,17 +195,21 @@ def film_resistance_ohm_m2(film_m: float, variant: str = "dfn") -> float:
 
 
 def run_full(trajectory: Trajectory, pack_current_A, *, model=None, dfn: Optional[DFNOptions] = None,
-             variant: str = "dfn"):
+             variant: str = "dfn", case: Optional[CellCase] = None):
     """Replay a control-model schedule on N DFN cells behind switches; returns the ParallelResult.
 
-    The pack current is applied in steps where some switch is closed (0 where all are open).
+    The pack current is applied in steps where some switch is closed (0 where all are open).  The
+    DFN is ``model``, else that of ``case``, else the thesis's cell with the variant's SEI set.
     """
     from ..cell.dfn import DFN
     from ..cell.parallel import ParallelCells
     from ..params import A123_MOURA2011
 
+    opts = DFNOptions(integrator="ida") if dfn is None else dfn
+    if model is None and case is not None:
+        model = case.dfn(variant, opts)
     if model is None:
-        model = DFN(A123_MOURA2011, _sei(variant), DFNOptions(integrator="ida") if dfn is None else dfn)
+        model = DFN(A123_MOURA2011, _sei(variant), opts)
     cfg = np.asarray(trajectory.config)
     i0 = np.where(cfg != 0, np.asarray(pack_current_A, dtype=float), 0.0)
     pp = ParallelCells(model, trajectory.soc.shape[1])
@@ -190,7 +224,8 @@ class Table41:
 
     Attributes
     ----------
-    control_ohm_m2, full_ohm_m2 : dict scheme -> film resistance grown [Ohm m^2] (sum over cells)
+    control_ohm_m2, full_ohm_m2 : dict scheme -> film resistance grown [Ohm m^2] (sum over cells);
+        ``full_ohm_m2`` is empty when the full model was not run
     trajectories : dict scheme -> control-model Trajectory; ``full`` : dict scheme -> ParallelResult
     delayed_ohm_m2 : film of the delayed standard scheme on the control model
     solution : the DDPSolution; rule : the extracted HeuristicRule
@@ -204,33 +239,79 @@ class Table41:
     solution: DDPSolution
     rule: HeuristicRule
     seconds: dict = field(default_factory=dict)
+    label: str = "k_n x 1"
 
     def reduction_pct(self, which: str = "control") -> dict:
+        """Film reduction of each scheme against the standard one [%] on ``which`` model."""
+        if which not in ("control", "full"):
+            raise ValueError(f"which: expected 'control' or 'full', got {which!r}")
         d = self.control_ohm_m2 if which == "control" else self.full_ohm_m2
+        if not d:
+            raise ValueError("which: the full model was not run (table_4_1(..., full_model=True))")
         return {s: 100.0 * (1.0 - d[s] / d["standard"]) for s in SCHEMES}
 
     def error_pct(self) -> dict:
         """|control - full| / full per scheme [%] (the thesis's "control vs full error")."""
+        if not self.full_ohm_m2:
+            raise ValueError("the full model was not run (table_4_1(..., full_model=True))")
         return {s: 100.0 * abs(self.control_ohm_m2[s] - self.full_ohm_m2[s]) / self.full_ohm_m2[s] for s in SCHEMES}
+
+    @property
+    def final_soc(self) -> dict:
+        """scheme -> final SOC of each cell on the control model."""
+        return {s: t.soc[-1].copy() for s, t in self.trajectories.items()}
+
+    @property
+    def terminal_miss(self) -> float:
+        """Largest |final SOC - target| over the schemes and cells (control model)."""
+        target = self.solution.pack.soc_target
+        return float(max(np.max(np.abs(z - target)) for z in self.final_soc.values()))
 
     @property
     def delay_share_pct(self) -> float:
         """Share of the DDP reduction obtained by delaying the standard charge alone [%]."""
         c = self.control_ohm_m2
-        return 100.0 * (c["standard"] - self.delayed_ohm_m2) / (c["standard"] - c["ddp"])
+        gain = c["standard"] - c["ddp"]
+        return 100.0 * (c["standard"] - self.delayed_ohm_m2) / gain if gain > 0 else float("nan")
+
+    @property
+    def max_soc_gap(self) -> float:
+        """Largest SOC difference between the cells along the DDP trajectory."""
+        z = self.trajectories["ddp"].soc
+        return float(np.max(z.max(axis=1) - z.min(axis=1)))
+
+    @property
+    def both_closed_fraction(self) -> float:
+        """Share of the DDP's charging steps with every switch closed."""
+        c = self.trajectories["ddp"].config
+        full = self.solution.pack.n_configs - 1
+        return float(np.mean(c[c != 0] == full)) if np.any(c != 0) else 0.0
 
     def lines(self) -> list[str]:
-        rc, rf, e = self.reduction_pct("control"), self.reduction_pct("full"), self.error_pct()
+        """The table as text: SI and the thesis's convention side by side, the thesis beside."""
+        rc = self.reduction_pct("control")
+        full = bool(self.full_ohm_m2)
+        rf = self.reduction_pct("full") if full else {}
+        e = self.error_pct() if full else {}
         T = THESIS
-        out = ["scheme     control [nOhm m^2] (red.)   full [nOhm m^2] (red.)   error | thesis: control, full [mOhm/m^2 as "
-               "printed] (red.), error"]
+        F = THESIS_FILM_FACTOR
+        out = [f"Table 4.1 ({self.label}); film resistance grown, SI [Ohm m^2] and thesis convention "
+               f"[mOhm m^2, M_P = 73000] = {F:g} x SI",
+               "scheme     control SI   (thesis conv.)  red.   | full SI      (thesis conv.)  red.   error  "
+               "|| thesis: control, full (red.), error"]
         for s in SCHEMES:
-            out.append(f"{s:<10} {self.control_ohm_m2[s] * 1e9:8.3f} ({rc[s]:5.1f} %)      "
-                       f"{self.full_ohm_m2[s] * 1e9:8.3f} ({rf[s]:5.1f} %)    {e[s]:5.2f} % | "
-                       f"{T['control_film'][s]:.2f} ({T['control_reduction_pct'][s]:.1f} %), "
-                       f"{T['full_film'][s]:.2f} ({T['full_reduction_pct'][s]:.1f} %), {T['error_pct'][s]:.2f} %")
-        out.append(f"share of the DDP reduction due to delaying the charge: {self.delay_share_pct:.0f} % "
-                   f"(thesis {T['delay_share_pct']:.0f} %)")
+            c = self.control_ohm_m2[s]
+            fc = (f"{self.full_ohm_m2[s]:.4e} ({self.full_ohm_m2[s] * F:6.3f})   {rf[s]:5.1f} % {e[s]:5.2f} %"
+                  if full else "not run" + " " * 37)
+            out.append(f"{s:<10} {c:.4e} ({c * F:6.3f})   {rc[s]:5.1f} % | {fc} || "
+                       f"{T['control_film'][s]:.2f}, {T['full_film'][s]:.2f} ({T['control_reduction_pct'][s]:.1f} / "
+                       f"{T['full_reduction_pct'][s]:.1f} %), {T['error_pct'][s]:.2f} %")
+        ds = self.delay_share_pct
+        out.append(f"share of the DDP reduction due to delaying the charge: {ds:.1f} % (thesis "
+                   f"{T['delay_share_pct']:.0f} %); the rest, {100 - ds:.1f} %, from unequal charging")
+        out.append(f"every scheme ends within {self.terminal_miss:.1e} SOC of the target "
+                   f"{self.solution.pack.soc_target}; DDP: largest SOC gap {self.max_soc_gap:.2f}, every switch "
+                   f"closed in {100 * self.both_closed_fraction:.0f} % of charging steps")
         return out
 
 
@@ -240,16 +321,18 @@ def _family(options: Ch4Options) -> np.ndarray:
 
 
 def table_4_1(options: Optional[Ch4Options] = None, *, cell: Optional[CellECM] = None, full_model: bool = True,
-              variant: str = "dfn") -> Table41:
+              variant: str = "dfn", case: Optional[CellCase] = None) -> Table41:
     """Table 4.1: film buildup and reduction of the standard, DDP and heuristic schemes on the control
-    model and (``full_model``) on the full model."""
+    model and (``full_model``) on the full model, for the default cell or ``case``."""
     import time
 
+    from tqdm.auto import tqdm
+
     options = Ch4Options() if options is None else options
-    pack = control_pack(variant, cell=cell, dt_s=options.dt_s)
+    pack = control_pack(variant, cell=cell, dt_s=options.dt_s, case=case, **_terminal(options))
     i0 = pack_current(pack, options)
     t0 = time.perf_counter()
-    sol = DDPSolver(pack, soc_grid(options.soc_step)).solve(i0)
+    sol = DDPSolver(pack, soc_grid(options.soc_step)).solve(i0, progress=options.progress)
     t1 = time.perf_counter()
     rule = extract_rule(sol, _family(options))
     t2 = time.perf_counter()
@@ -260,13 +343,14 @@ def table_4_1(options: Optional[Ch4Options] = None, *, cell: Optional[CellECM] =
     full, full_film = {}, {}
     t3 = time.perf_counter()
     if full_model:
-        for s, t in trajs.items():
-            r = run_full(t, i0, dfn=options.dfn, variant=variant)
+        for s in tqdm(SCHEMES, desc="full model", disable=None if options.progress else True):
+            r = run_full(trajs[s], i0, dfn=options.dfn, variant=variant, case=case)
             full[s] = r
             full_film[s] = film_resistance_ohm_m2(float(np.sum(r.film_growth_m)), variant)
     t4 = time.perf_counter()
     return Table41(ctrl, full_film, trajs, full, delayed, sol, rule,
-                   {"ddp": t1 - t0, "rule": t2 - t1, "full_model": t4 - t3})
+                   {"ddp": t1 - t0, "rule": t2 - t1, "full_model": t4 - t3},
+                   case.label if case is not None else "k_n x 1")
 
 
 @dataclass(eq=False)
@@ -277,6 +361,7 @@ class DischargeCase:
     trajectory: Trajectory
     family: dict
     full: Optional[object] = None
+    standard: Optional[Trajectory] = None
 
     def split_soc(self, tol: float = 0.03) -> float:
         """Mean SOC at the first step where the cells' SOCs part by more than ``tol`` (NaN if never)."""
@@ -284,9 +369,22 @@ class DischargeCase:
         k = np.nonzero(d > tol)[0]
         return float(self.trajectory.soc[k[0]].mean()) if len(k) else float("nan")
 
+    @property
+    def reduction_pct(self) -> float:
+        """Film saved by the optimal discharge against both switches closed throughout [%]."""
+        if self.standard is None:
+            return float("nan")
+        return 100.0 * (1.0 - self.trajectory.total_film_nm / self.standard.total_film_nm)
+
+    @property
+    def terminal_miss(self) -> float:
+        """Largest |final SOC - target| of the optimal discharge."""
+        return float(np.max(np.abs(self.trajectory.soc[-1] - self.solution.pack.soc_target)))
+
     def lines(self) -> list[str]:
         t = self.trajectory
         d = np.abs(t.soc[:, 0] - t.soc[:, 1])
+
         def fmt(z):
             return "(" + ", ".join(f"{float(v):.3f}" for v in z) + ")"
 
@@ -294,13 +392,14 @@ class DischargeCase:
         part = "they never part by more than 0.03" if np.isnan(zs) else f"they part (> 0.03) at mean SOC {zs:.2f}"
         out = [f"1C discharge from {fmt(t.soc[0])}: cells within {d[:len(d) // 3].max():.3f} SOC of "
                f"each other over the first third; {part}; "
-               f"end {fmt(t.soc[-1])}  | thesis: {THESIS['discharge']}"]
+               f"end {fmt(t.soc[-1])} (miss {self.terminal_miss:.1e}); film {self.reduction_pct:.1f} % below "
+               f"equal discharge | thesis: {THESIS['discharge']}"]
         if self.full is not None:
             f = self.full
             ctrl = film_resistance_ohm_m2(t.total_film_nm / NM)
             full = film_resistance_ohm_m2(float(np.sum(f.film_growth_m)))
-            out.append(f"  full model (2 DFN cells, same schedule): film {full * 1e9:.3f} nOhm m^2 vs control "
-                       f"{ctrl * 1e9:.3f} ({100 * abs(ctrl - full) / full:.2f} % apart), end SOC {fmt(f.soc[-1])}")
+            out.append(f"  full model (2 DFN cells, same schedule): film {full:.4e} Ohm m^2 vs control "
+                       f"{ctrl:.4e} ({100 * abs(ctrl - full) / full:.2f} % apart), end SOC {fmt(f.soc[-1])}")
         for z0, tr in self.family.items():
             out.append(f"  from {z0}: first 3 configs {tr.config[:3].tolist()}, SOC gap after 1/3 of the horizon "
                        f"{abs(tr.soc[len(tr.soc) // 3, 0] - tr.soc[len(tr.soc) // 3, 1]):.3f}")
@@ -308,28 +407,46 @@ class DischargeCase:
 
 
 def discharge_case(options: Optional[Ch4Options] = None, *, cell: Optional[CellECM] = None,
-                   soc0=(0.95, 0.95), soc_final: float = 0.1, full_model: bool = False) -> DischargeCase:
+                   soc0=(0.95, 0.95), soc_final: float = 0.1, full_model: bool = False,
+                   case: Optional[CellCase] = None) -> DischargeCase:
     """Optimal 1C discharge from ``soc0`` to ``soc_final`` (see the module docstring); ``options``
-    gives the grid, step and C-rate (its ``soc0`` and horizon are not used)."""
+    gives the grid, step, C-rate and terminal condition (its ``soc0`` and horizon are not used)."""
     options = Ch4Options() if options is None else options
     soc0 = tuple(float(as_float(z, "soc0", lo=0.0, hi=1.0)) for z in soc0)
     soc_final = as_float(soc_final, "soc_final", lo=0.0, hi=1.0)
-    base = control_pack("dfn", cell=cell, dt_s=options.dt_s, soc_target=soc_final, alpha_terminal=1e5)
+    # the soft reading keeps a penalty large enough that idling is never worth its film (one idle step
+    # costs ~0.8 nm, against ~1e-3 nm of film saved)
+    kw = {"terminal": "hard"} if options.terminal == "hard" else {"alpha_terminal": 1e5}
+    base = control_pack("dfn", cell=cell, dt_s=options.dt_s, soc_target=soc_final, case=case, **kw)
     q = base.cell.capacity_Ah * 3600.0
     i = options.c_rate * base.cell.capacity_Ah
     steps = int(round((sum(soc0) - 2 * soc_final) * q / (i * options.dt_s)))
     if steps < 1:
         raise ValueError(f"soc0: {soc0} holds no charge above soc_final {soc_final} to discharge")
     i0 = np.full(steps, i)
-    sol = DDPSolver(base, soc_grid(options.soc_step)).solve(i0)
+    sol = DDPSolver(base, soc_grid(options.soc_step)).solve(i0, progress=options.progress)
     traj = sol.simulate(soc0)
+    together = simulate_schedule(base, soc0, i0, configs=np.full(steps, base.n_configs - 1))
     fam = {}
     for z0 in ((0.95, 0.75), (0.85, 0.95), (0.7, 0.9)):
         need = (sum(z0) - 2 * soc_final) * q / (i * options.dt_s)
-        if need <= steps:
-            fam[z0] = sol.simulate(z0)
-    full = run_full(traj, i0, dfn=options.dfn) if full_model else None
-    return DischargeCase(sol, traj, fam, full)
+        if abs(need - round(need)) < 1e-6 and round(need) <= steps:
+            # the family starts where the horizon's remaining steps remove exactly its charge
+            fam[z0] = simulate_schedule(base, z0, i0[steps - int(round(need)):],
+                                        policy=_shifted(sol, steps - int(round(need))))
+    full = run_full(traj, i0, dfn=options.dfn, case=case) if full_model else None
+    return DischargeCase(sol, traj, fam, full, together)
+
+
+def _shifted(sol: DDPSolution, k0: int):
+    from .ddp import NO_CONFIG
+
+    def law(k, z):
+        c = sol.config(k + k0, z)
+        if c == NO_CONFIG:
+            raise ValueError(f"soc0: no feasible configuration at step {k + k0} from {z}")
+        return c
+    return law
 
 
 @dataclass(eq=False)
@@ -346,6 +463,11 @@ class AlternativeMap:
         return 100.0 * (1.0 - self.trajectory.total_film_nm / self.standard.total_film_nm)
 
     @property
+    def delayed_reduction_pct(self) -> float:
+        """Film saved by the delayed standard charge alone [%]."""
+        return 100.0 * (1.0 - self.delayed.total_film_nm / self.standard.total_film_nm)
+
+    @property
     def max_soc_gap(self) -> float:
         """Largest SOC difference between the cells along the optimal trajectory."""
         return float(np.max(np.abs(self.trajectory.soc[:, 0] - self.trajectory.soc[:, 1])))
@@ -357,14 +479,15 @@ class AlternativeMap:
         return float(np.mean(c[c != 0] == 3)) if np.any(c != 0) else 0.0
 
 
-def alternative_maps(options: Optional[Ch4Options] = None, *, cell: Optional[CellECM] = None) -> dict:
+def alternative_maps(options: Optional[Ch4Options] = None, *, cell: Optional[CellECM] = None,
+                     case: Optional[CellCase] = None) -> dict:
     """Optimal 1C charges on Fig. 4.10(a) ("no_rest_discharge") and (b) ("bashash2011")."""
     options = Ch4Options() if options is None else options
     out = {}
     for v in ("no_rest_discharge", "bashash2011"):
-        pack = control_pack(v, cell=cell, dt_s=options.dt_s)
+        pack = control_pack(v, cell=cell, dt_s=options.dt_s, case=case, **_terminal(options))
         i0 = pack_current(pack, options)
-        sol = DDPSolver(pack, soc_grid(options.soc_step)).solve(i0)
+        sol = DDPSolver(pack, soc_grid(options.soc_step)).solve(i0, progress=options.progress)
         out[v] = AlternativeMap(v, sol.simulate(options.soc0), standard(pack, options.soc0, i0),
                                 delayed_standard(pack, options.soc0, i0))
     return out
@@ -376,10 +499,10 @@ def alternative_lines(maps: dict) -> list[str]:
             f"{100 * a.both_closed_fraction:.0f} % of charging steps, max SOC gap {a.max_soc_gap:.2f} | thesis: "
             f"-{THESIS['map_a_reduction_pct']:.0f} %, {THESIS['map_a']}",
             f"map (b) Bashash 2011 set: DDP reduces film {b.reduction_pct:.1f} %, delayed standard alone "
-            f"{100 * (1 - b.delayed.total_film_nm / b.standard.total_film_nm):.1f} %, max SOC gap {b.max_soc_gap:.2f}, "
+            f"{b.delayed_reduction_pct:.1f} %, max SOC gap {b.max_soc_gap:.2f}, "
             f"both closed in {100 * b.both_closed_fraction:.0f} % of charging steps | thesis: {THESIS['map_b']}"]
 
 
-__all__ = ["THESIS", "Ch4Options", "Table41", "DischargeCase", "AlternativeMap", "table_4_1", "discharge_case",
-           "alternative_maps", "alternative_lines", "control_pack", "standard", "delayed_standard", "run_full",
-           "film_resistance_ohm_m2"]
+__all__ = ["THESIS", "THESIS_FILM_FACTOR", "Ch4Options", "Table41", "DischargeCase", "AlternativeMap", "table_4_1",
+           "discharge_case", "alternative_maps", "alternative_lines", "control_pack", "standard", "delayed_standard",
+           "run_full", "film_resistance_ohm_m2"]

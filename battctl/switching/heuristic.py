@@ -131,6 +131,7 @@ def extract_rule(solution: DDPSolution, initial_states, axes=None) -> HeuristicR
     # ... and the nearest sample's configuration where no sample falls
     empty = votes.sum(axis=1) == 0
     if empty.any():
-        d2 = ((mesh[empty][:, None, :] - S[None, ::max(1, len(S) // 5000), :]) ** 2).sum(axis=-1)
-        labels[empty] = C[::max(1, len(S) // 5000)][d2.argmin(axis=1)]
+        from scipy.spatial import cKDTree
+
+        labels[empty] = C[cKDTree(S).query(mesh[empty])[1]]
     return HeuristicRule(axes, labels.reshape(tuple(len(a) for a in axes)), pack, float(i0[0]), S, C)
