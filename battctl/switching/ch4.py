@@ -326,7 +326,7 @@ def table_4_1(options: Optional[Ch4Options] = None, *, cell: Optional[CellECM] =
     model and (``full_model``) on the full model, for the default cell or ``case``."""
     import time
 
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     options = Ch4Options() if options is None else options
     pack = control_pack(variant, cell=cell, dt_s=options.dt_s, case=case, **_terminal(options))
@@ -496,7 +496,8 @@ def alternative_maps(options: Optional[Ch4Options] = None, *, cell: Optional[Cel
 def alternative_lines(maps: dict) -> list[str]:
     a, b = maps["no_rest_discharge"], maps["bashash2011"]
     return [f"map (a) no growth at rest/discharge: DDP reduces film {a.reduction_pct:.1f} %, both switches closed in "
-            f"{100 * a.both_closed_fraction:.0f} % of charging steps, max SOC gap {a.max_soc_gap:.2f} | thesis: "
+            f"{100 * a.both_closed_fraction:.0f} % of charging steps, max SOC gap {a.max_soc_gap:.2f} (one cell at a "
+            f"time saves at most 50 % where the rate rises with the charge current) | thesis: "
             f"-{THESIS['map_a_reduction_pct']:.0f} %, {THESIS['map_a']}",
             f"map (b) Bashash 2011 set: DDP reduces film {b.reduction_pct:.1f} %, delayed standard alone "
             f"{b.delayed_reduction_pct:.1f} %, max SOC gap {b.max_soc_gap:.2f}, "

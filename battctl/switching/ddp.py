@@ -266,7 +266,7 @@ class DDPSolver:
         check_horizon(self.pack, soc0, pack_current_A)
 
     def _backward(self, i0: np.ndarray, forced, progress: bool = False) -> tuple[np.ndarray, np.ndarray, dict]:
-        from tqdm.auto import tqdm
+        from tqdm import tqdm
 
         t0 = time.perf_counter()
         values, step_table = np.unique(i0, return_inverse=True)
