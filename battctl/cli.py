@@ -33,6 +33,15 @@ def _cmd_info(args: argparse.Namespace) -> int:
 def _cmd_study(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    if args.name == "ch4":
+        from .switching import study
+
+        res = study.run(quick=not args.full, out=None if args.out is None else Path(args.out),
+                        progress=not args.no_progress)
+        print(res.report())
+        if args.out is not None:
+            print(f"written to {args.out}")
+        return 0
     from .phev import health_study
 
     res = health_study.run(quick=not args.full, healths=tuple(args.health), directory=args.directory,
@@ -64,12 +73,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_bench)
     p = sub.add_parser("info", help="print build and runtime information")
     p.set_defaults(func=_cmd_info)
-    p = sub.add_parser("study", help="run a thesis study (pareto: Secs. 3.4-3.5, both Pareto sets and Table 3.2)")
-    p.add_argument("name", choices=["pareto"], help="the study")
+    p = sub.add_parser("study", help="run a thesis study (pareto: Secs. 3.4-3.5, both Pareto sets and Table 3.2; "
+                       "ch4: Chapter 4 explained, k_n sensitivity, N-cell packs)")
+    p.add_argument("name", choices=["pareto", "ch4"], help="the study")
     mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--quick", action="store_true", help="coarse grid, 30 cycles (default; a few minutes)")
-    mode.add_argument("--full", action="store_true", help="the thesis's grid and 1,000 cycles (about an hour on 2 cores)")
-    p.add_argument("--health", nargs="+", choices=["film", "ah"], default=["film", "ah"], help="which Pareto sets")
+    mode.add_argument("--quick", action="store_true", help="coarse sizes (default; pareto: a few minutes, ch4: about "
+                      "a minute)")
+    mode.add_argument("--full", action="store_true", help="the thesis's sizes (pareto: about an hour on 2 cores)")
+    p.add_argument("--health", nargs="+", choices=["film", "ah"], default=["film", "ah"],
+                   help="which Pareto sets (pareto only)")
     p.add_argument("--directory", default=None, help="checkpoint folder (a repeated run resumes from it)")
     p.add_argument("--out", default=None, help="folder for the datasets, Table 3.2 (CSV) and the report")
     p.add_argument("--serial", action="store_true", help="run the points in this process (C threads) instead of a pool")
