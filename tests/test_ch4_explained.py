@@ -100,6 +100,17 @@ def test_faster_anode_kinetics_give_the_thesis_pattern(fast_case):
     assert sol.value0[idx] <= solver.evaluate(sol.pack_current_A, tab.trajectories["heuristic"].config)[idx] + 1e-12
 
 
+def test_rule_on_the_thesis_grid_ends_at_the_target(fast_case):
+    """On Table 4.1's own grid (0.0014 SOC, 900 steps) the extracted rule labels the DDP grid, so it
+    follows the optimum's final equalisation: every scheme ends within 1e-4 of SOC 0.95 (a 103-node
+    labelling grid left it 2.3e-4 off) and the rule's film equals the DDP's."""
+    tab = ch4.table_4_1(ch4.Ch4Options(progress=False), case=fast_case, full_model=False)
+    assert tab.terminal_miss < 1e-4
+    assert tab.rule.labels.shape == tuple(len(a) for a in tab.solution.axes)
+    c = tab.control_ohm_m2
+    assert c["heuristic"] == pytest.approx(c["ddp"], rel=1e-3)
+
+
 def test_sensitivity_names_the_conditions(fast_case):
     sens = kn_sensitivity((1.0, 10.0), Q)
     r1, r10 = sens.rows
@@ -170,3 +181,29 @@ def test_bad_terminal_and_case_arguments(cell):
     assert hard.terminal_cost(np.array([0.95, 0.95])) == 0.0
     soft = dataclasses.replace(hard, terminal="soft")
     assert soft.terminal_cost(np.array([0.94, 0.95])) == pytest.approx(1e3 * 1e-4)
+
+
+def test_study_cli_writes_every_section(tmp_path, capsys):
+    """``battctl study ch4 --quick --out DIR``: every section in the report, the JSON consistent with it,
+    and the case chosen for the switching section is the first k_n factor that shows the pattern."""
+    import json
+
+    from battctl.cli import main
+
+    assert main(["study", "ch4", "--quick", "--out", str(tmp_path), "--no-progress"]) == 0
+    report = (tmp_path / "report.txt").read_text()
+    res = json.loads((tmp_path / "results.json").read_text())
+    assert res["done"] and res["quick"]
+    for head in ("Table 4.1, the thesis's cell", "The cause: curvature in current", "k_n sensitivity",
+                 "Table 4.1, k_n x 10", "N cells, k_n x 1", "N cells, k_n x 10"):
+        assert f"== {head}" in report, head
+    assert (tmp_path / "curvature.png").stat().st_size > 0
+    assert res["table_4_1"]["terminal_miss"] < 1e-4 and res["table_4_1_fast"]["terminal_miss"] < 1e-4
+    rows = res["kn_sensitivity"]
+    first = next(r["k_n_scale"] for r in rows if r["max_soc_gap"] > 0.1 and 5 <= r["both_closed_pct"] <= 95)
+    assert first == 10.0
+    assert res["table_4_1_fast"]["max_soc_gap"] == pytest.approx(
+        next(r["max_soc_gap"] for r in rows if r["k_n_scale"] == first), abs=1e-9)
+    # the thesis's cell keeps its cells together; the k_n x 10 pack separates them
+    assert res["table_4_1"]["max_soc_gap"] < 0.01 < 0.3 < res["table_4_1_fast"]["max_soc_gap"]
+    assert "written to" in capsys.readouterr().out

@@ -26,6 +26,9 @@ from .ddp import DDPSolution
 from .model import SwitchedCells, Trajectory, simulate_schedule
 
 
+MAX_LABEL_NODES = 4_000_000  # the default labelling grid's size limit (votes: nodes x configurations int32)
+
+
 @dataclass(frozen=True)
 class HeuristicRule:
     """Time-invariant feedback map plus a start time.
@@ -88,7 +91,10 @@ def extract_rule(solution: DDPSolution, initial_states, axes=None) -> HeuristicR
     initial_states : array_like, shape (m, N)
         The family of initial conditions whose optimal trajectories are labelled.
     axes : sequence of 1-D arrays, optional
-        Labelling grid (default: the DDP grid thinned to about 101 nodes per axis).
+        Labelling grid (default: the DDP's own grid, thinned only where it has more than
+        ``MAX_LABEL_NODES`` nodes).  A coarser grid cannot resolve the last steps, where the optimum
+        equalises the cells onto the target: on the 0.0014-SOC grid of Table 4.1, 103 nodes per axis
+        left the rule 2.3e-4 SOC off the target with the k_n x 10 cell, the DDP grid 0.
     """
     i0 = np.unique(solution.pack_current_A)
     if len(i0) != 1 or i0[0] >= 0:
@@ -117,7 +123,10 @@ def extract_rule(solution: DDPSolution, initial_states, axes=None) -> HeuristicR
     S = np.concatenate(states)
     C = np.concatenate(configs)
     if axes is None:
-        axes = [ax[:: max(1, (len(ax) - 1) // 100)] for ax in solution.axes]
+        step = 1
+        while np.prod([len(ax[::step]) for ax in solution.axes], dtype=float) > MAX_LABEL_NODES:
+            step += 1
+        axes = [ax[::step] for ax in solution.axes]
     axes = tuple(np.asarray(a, dtype=float) for a in axes)
     mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, pack.n_cells)
     # majority vote of the samples nearest to each node ...
@@ -125,7 +134,7 @@ def extract_rule(solution: DDPSolution, initial_states, axes=None) -> HeuristicR
     strides = [int(np.prod([len(a) for a in axes[j + 1:]])) for j in range(pack.n_cells)]
     for j, ax in enumerate(axes):
         node_of += np.abs(S[:, j][:, None] - ax[None, :]).argmin(axis=1) * strides[j]
-    votes = np.zeros((len(mesh), pack.n_configs), dtype=np.int64)
+    votes = np.zeros((len(mesh), pack.n_configs), dtype=np.int32)
     np.add.at(votes, (node_of, C), 1)
     labels = votes.argmax(axis=1)
     # ... and the nearest sample's configuration where no sample falls
