@@ -19,7 +19,9 @@ CASES = {
     "ch3_health.ipynb": ["film Pareto: best alpha", "Ah Pareto: best alpha", "over the physical ceiling",
                          "units check", "depth of discharge on 2 x US06", "sensitivity: best alpha unchanged",
                          "DFN evaluations"],
-    "ch4_parallel_pack.ipynb": ["share of the DDP reduction", "map (b)", "1C discharge"],
+    "ch4_parallel_pack.ipynb": ["share of the DDP reduction", "map (b)", "1C discharge", "soft terminal",
+                                "C_I > 0 at every SOC for k_n x 1: True", "sequencing bound", "conditions:",
+                                "N-cell packs"],
 }
 
 
@@ -101,3 +103,16 @@ def test_ch3_health_outputs_are_the_full_study_at_todays_defaults():
            "grid": [g.n_omega_e, g.n_v, g.n_soc, g.n_a, g.n_T_e, g.n_T_mg1]}
     for k, v in now.items():
         assert rec[k] == v, f"ch3_health notebook is stale: {k} recorded {rec[k]}, the code gives {v}"
+
+
+def test_ch4_outputs_are_the_full_study_at_todays_defaults():
+    """The stored outputs of the Chapter 4 notebook must be the thesis's sizes and the full study."""
+    from battctl.switching import ch4
+    from battctl.switching.sensitivity import SCALES
+
+    rec = _recorded("ch4_parallel_pack.ipynb", "DEFAULTS")
+    o = ch4.Ch4Options()
+    now = {"quick": False, "soc_step": o.soc_step, "dt_s": o.dt_s, "horizon_steps": o.horizon_steps,
+           "terminal": o.terminal, "scales": list(SCALES), "n_cells": [[2, 3, 4], [2, 3]]}
+    for k, v in now.items():
+        assert rec[k] == v, f"ch4 notebook is stale: {k} recorded {rec[k]}, the code gives {v}"
