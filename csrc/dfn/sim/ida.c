@@ -61,6 +61,7 @@ int bc_ida_open(bc_ida *s, SUNContext ctx, const bc_ida_spec *sp, double *y, dou
     memset(s, 0, sizeof *s);
     bc_err_clear(&s->sink);
     s->dq_per_jac = sp->dq_per_jac;
+    s->rtol = sp->rtol;
     if (sp->nroot < 0 || sp->nroot > 16) return bc_fail(err, BC_EINTERNAL, "IDA session: at most 16 limits");
     const sunindextype n = (sunindextype)sp->n;
     s->yy = N_VMake_Serial(n, y, ctx);
@@ -132,10 +133,12 @@ static int calc_ic(bc_ida *s, double t, double tnext, int *flag)
     N_VScale(1.0, s->yp, s->ypsave);
     if ((*flag = IDAReInit(s->mem, t, s->yy, s->yp)) != IDA_SUCCESS) return -1;
     /* first step after an input change: IDA's default, 1e-3 of the span, makes short (1-s) segments
-     * ramp up from 1 ms; 10 % of it, at most 0.1 s (IDA shrinks it if the error test fails) */
+     * ramp up from 1 ms; 10 % of it, at most 0.1 s (IDA shrinks it if the error test fails), times
+     * sqrt(rtol / 1e-6) below rtol 1e-6: the first order-1 step's error grows like h^2, and from 0.1 s
+     * IDA's ten error-test retries (x 0.25 each) did not get there at rtol <= 1e-9 */
     double span = tnext - t;
     if (span > 0.0) {
-        double h0 = fmax(1e-3 * span, fmin(0.1, 0.1 * span));
+        double h0 = fmax(1e-3 * span, fmin(0.1, 0.1 * span)) * fmin(1.0, sqrt(s->rtol / 1e-6));
         if ((*flag = IDASetInitStep(s->mem, h0)) != IDA_SUCCESS) return -1;
     }
     if ((*flag = IDACalcIC(s->mem, IDA_YA_YDP_INIT, tnext)) != IDA_SUCCESS) {

@@ -48,6 +48,7 @@ typedef struct bc_ida {
     SUNMatrix A;
     SUNLinearSolver LS;
     long dq_per_jac;
+    double rtol;          /* the first step after an input change scales with it (calc_ic) */
     bc_dfn_stats acc;     /* counters of the rounds before the last IDAReInit, and the restarts */
     bc_err sink;          /* SUNDIALS' messages */
 } bc_ida;
