@@ -6,7 +6,7 @@ Markov chains, and stochastic/deterministic dynamic programming.
 """
 from __future__ import annotations
 
-from .errors import SolverError  # noqa: F401  (imported first: the C module looks it up)
+from .errors import Interrupted, SolverError  # noqa: F401  (imported first: the C module looks them up)
 from . import _core  # noqa: F401
 from ._threads import get_num_threads, set_num_threads
 from .interp import GridInterpolator, interpn
@@ -15,6 +15,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "SolverError",
+    "Interrupted",
     "GridInterpolator",
     "interpn",
     "get_num_threads",

@@ -1,7 +1,8 @@
 """Exceptions raised by battctl.
 
 C kernels return status codes; one table in the glue (``csrc/py/common.c``) maps them to
-``ValueError``, ``TypeError``, ``MemoryError`` or :class:`SolverError`.  :class:`FallbackWarning`
+``ValueError``, ``TypeError``, ``MemoryError``, :class:`SolverError` or (Ctrl-C during a kernel)
+:class:`Interrupted`.  :class:`FallbackWarning`
 says that a slower path was taken.
 """
 from __future__ import annotations
@@ -45,6 +46,32 @@ class NoAdmissibleControlError(ValueError):
     """
 
     def __init__(self, message: str, t_reached: float = float("nan"), partial: Any = None) -> None:
+        super().__init__(message)
+        self.t_reached = float(t_reached)
+        self.partial = partial
+
+    def __reduce__(self):
+        return (type(self), (str(self), self.t_reached, self.partial))
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C (SIGINT) stopped a C kernel part-way; a ``KeyboardInterrupt``, so it ends a script as usual.
+
+    Long kernels (DFN runs, value iteration, the DDP recursion, the cycle sampler, closed-loop
+    evaluations) poll for signals about every 50 ms without holding the GIL and stop at the next safe
+    point, keeping what they finished.
+
+    Parameters
+    ----------
+    message : str
+        Where the kernel stopped.
+    t_reached : float
+        For time-stepping kernels, the last time [s] the partial result holds (NaN otherwise).
+    partial : object, optional
+        What was finished: the rows of a DFN run, the paths sampled, ... (see each function).
+    """
+
+    def __init__(self, message: str = "interrupted", t_reached: float = float("nan"), partial: Any = None) -> None:
         super().__init__(message)
         self.t_reached = float(t_reached)
         self.partial = partial

@@ -37,7 +37,7 @@ def lithium_mol(model: DFN, states: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("mesh", [(1, 1, 1, 1, 1), (4, 3, 5, 6, 7), (10, 10, 10, 10, 10)])
 @pytest.mark.parametrize("sei", [NO_SEI, SEI_RAMADASS2004, SEI_BASHASH2011])
 def test_c_residual_matches_numpy_twin_on_random_states(mesh, sei):
-    p = _core.dfn_model(pack(A123_MOURA2011, sei), mesh)
+    p = _core.dfn_model(pack(A123_MOURA2011, sei), mesh, (A123_MOURA2011.v_min_V, A123_MOURA2011.v_max_V))
     n, _, _, diff_id, scales = _core.dfn_layout(p)
     rng = np.random.default_rng(hash(mesh) % 2**32)
     for trial in range(3):

@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import _core
 from .._validate import as_array, as_float, as_positive_int
-from ..errors import FallbackWarning, SolverError
+from ..errors import FallbackWarning, Interrupted, SolverError
 from ..params import A123_MOURA2011, SEI_RAMADASS2004, CellParameters, SEIParameters, pack
 from . import ocp as _ocp
 from .experiment import CC, CP, CV, Profile, Rest, Step
@@ -67,7 +67,7 @@ class DFN:
         self.options = options
         self.mesh: Mesh = options.mesh
         self._packed = pack(cell, sei)
-        self._model = _core.dfn_model(self._packed, self.mesh.astuple())
+        self._model = _core.dfn_model(self._packed, self.mesh.astuple(), (cell.v_min_V, cell.v_max_V))
         n, mu, ml, diff_id, scales = _core.dfn_layout(self._model)
         self.layout = Layout(*self.mesh)
         if n != self.layout.n:
@@ -412,14 +412,15 @@ def simulate(model: DFN, experiment: Union[Step, Sequence[Step]], *, soc0: float
         seg_t, seg_mode, seg_val, t_out, lim = sched
         try:
             out, ys, term, _ = sim._run_raw(seg_t, seg_mode, seg_val, t_out, lim, fields)
-        except SolverError as exc:
+        except (SolverError, Interrupted) as exc:
+            # a failure or Ctrl-C: the result up to where it stopped, every finished step included
             out, ys, term, _ = exc.partial
             chunks.append(out)
             ychunks.append(ys)
             idx.append(np.full(len(out), k))
-            terms.append("solver_error")
+            terms.append("solver_error" if isinstance(exc, SolverError) else "interrupted")
             res = _assemble(model, sim, chunks, ychunks, idx, terms, fields)
-            raise SolverError(str(exc), exc.t_reached, res) from None
+            raise type(exc)(str(exc), exc.t_reached, res) from None
         chunks.append(out)
         ychunks.append(ys)
         idx.append(np.full(len(out), k))

@@ -21,7 +21,7 @@ import numpy as np
 
 from .. import _core
 from .._validate import as_array, as_float, as_positive_int
-from ..errors import SolverError
+from ..errors import Interrupted, SolverError
 from .dfn import DFN
 
 _NAN = float("nan")
@@ -191,7 +191,7 @@ class ParallelCells:
         try:
             lim = np.array([{"voltage_min": vmin, "voltage_max": vmax}[k] for k in TERMINATIONS[1:]])
             out, term, stats = _core.parallel_run(self._cap, seg_t, i0, sw, t_out, lim)
-        except SolverError as exc:
+        except (SolverError, Interrupted) as exc:
             out, term, stats = exc.partial
-            raise SolverError(str(exc), exc.t_reached, _result(out, self.n_cells, 0, stats)) from None
+            raise type(exc)(str(exc), exc.t_reached, _result(out, self.n_cells, 0, stats)) from None
         return _result(out, self.n_cells, term, stats)

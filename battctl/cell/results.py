@@ -31,7 +31,9 @@ class DFNResult:
         Index of the experiment step each row belongs to.
     termination : list of str
         Why each step ended: "end" (its duration or profile ran out), "voltage_min", "voltage_max",
-        "soc_min", "soc_max" or "current_min".
+        "soc_min", "soc_max" or "current_min"; in the ``partial`` result of a
+        :class:`~battctl.SolverError` the last step's is "solver_error", of an
+        :class:`~battctl.Interrupted` (Ctrl-C) "interrupted".
     stats : dict
         Solver statistics: the counters of :meth:`battctl.cell.Simulator.stats`
         (``battctl._core.DFN_STATS``).

@@ -37,7 +37,7 @@ import numpy as np
 from .. import _core
 from .._threads import get_num_threads
 from .._validate import as_array, as_float, as_positive_int
-from ..errors import SolverError
+from ..errors import Interrupted, SolverError
 from .viability import FILL_SAMPLING, nearest_live, viable_pairs
 
 _METHODS = ("mpi", "vi")
@@ -535,9 +535,10 @@ class SDPSolver:
                 if m > 0:
                     try:
                         Jt, sweeps, resid = self._evaluate(g, pair, Jt, m, options.eval_tol)
-                    except SolverError as exc:
-                        raise SolverError(str(exc), float("nan"),
-                                          self._result(J, pair, False, it, backups, hist, {})) from None
+                    except (SolverError, Interrupted) as exc:
+                        # Ctrl-C keeps the last finished iteration's cost-to-go and policy, unconverged
+                        raise type(exc)(str(exc), float("nan"),
+                                        self._result(J, pair, False, it, backups, hist, {})) from None
                     backups += sweeps
                 t_eval += time.perf_counter() - t1
                 d, a = np.max(np.abs(Jt - J)), np.max(np.abs(Jt))

@@ -52,7 +52,7 @@ from .. import _core
 from .._validate import as_array, as_float
 from ..aging import FilmMap
 from ..dp.policy import SDPPolicy
-from ..errors import FallbackWarning, NoAdmissibleControlError, SolverError
+from ..errors import FallbackWarning, Interrupted, NoAdmissibleControlError, SolverError
 from ..vehicle.simulate import (ELECTRICITY_USD_PER_KWH, GALLON_L, GASOLINE_USD_PER_GAL, GRID_EFFICIENCY,
                                 SimulationResult, simulate)
 from .problem import CostSpec, PHEVProblem
@@ -383,7 +383,7 @@ def simulate_policy(problem: PHEVProblem, policy, speed_m_s, soc0: float, *, ome
     dfn = args[0] == _core.PHEV_PLANTS.index("dfn")
     try:
         rec, irec, _, soc_end, we_end, fallbacks = _core.phev_run(ctrl._c, v, soc0, we0, *args)
-    except (ValueError, SolverError) as exc:
+    except (ValueError, SolverError, Interrupted) as exc:
         part = getattr(exc, "partial", None)
         if part is None:
             raise
@@ -394,8 +394,8 @@ def simulate_policy(problem: PHEVProblem, policy, speed_m_s, soc0: float, *, ome
         if dfn:
             plant._extend(rec, irec, pt.vehicle.time_step_s)
         t = n * pt.vehicle.time_step_s
-        if isinstance(exc, SolverError):
-            raise SolverError(str(exc), t, partial) from None
+        if isinstance(exc, (SolverError, Interrupted)):
+            raise type(exc)(str(exc), t, partial) from None
         raise NoAdmissibleControlError(str(exc), t, partial) from None
     if dfn:
         plant._extend(rec, irec, pt.vehicle.time_step_s)

@@ -20,6 +20,7 @@ import numpy as np
 from .. import _core
 from .._threads import get_num_threads
 from .._validate import as_array
+from ..errors import Interrupted
 from .model import NM, SwitchedCells, Trajectory, simulate_schedule
 
 NO_CONFIG = 255
@@ -283,8 +284,15 @@ class DDPSolver:
             for k1 in range(K, 0, -chunk):
                 k0 = max(0, k1 - chunk)
                 f = None if forced is None else np.ascontiguousarray(forced[k0:k1])
-                value, pol[k0:k1] = _core.ddp_backward(problem, np.ascontiguousarray(step_table[k0:k1]), f, value,
-                                                      get_num_threads())
+                try:
+                    value, pol[k0:k1] = _core.ddp_backward(problem, np.ascontiguousarray(step_table[k0:k1]), f,
+                                                          value, get_num_threads())
+                except Interrupted as exc:   # Ctrl-C: V_k and the policy rows k .. K-1 finished so far
+                    v_k, rows = exc.partial
+                    k = k0 + int(exc.t_reached)
+                    pol[k:k1] = rows
+                    raise Interrupted(f"{exc} (steps {k} .. {K - 1} of the horizon done)", float(k),
+                                      (v_k.reshape(self.shape), pol[k:].reshape((K - k,) + self.shape))) from None
                 bar.update(k1 - k0)
         t2 = time.perf_counter()
         return value.reshape(self.shape), pol.reshape((K,) + self.shape), {"tables": t1 - t0, "backward": t2 - t1}

@@ -4,7 +4,8 @@
  * Kernels never print, abort or exit: they fill a bc_err and return its status.
  * The CPython glue (glue_common.c) turns a status into an exception through one
  * table:  BC_EVALUE -> ValueError, BC_ETYPE -> TypeError, BC_ENOMEM -> MemoryError,
- * BC_ESOLVER -> battctl.SolverError (with the time reached), BC_EINTERNAL -> RuntimeError.
+ * BC_ESOLVER -> battctl.SolverError (with the time reached), BC_EINTERNAL -> RuntimeError,
+ * BC_EINTR -> battctl.Interrupted (a KeyboardInterrupt carrying the partial result).
  */
 #ifndef BC_STATUS_H
 #define BC_STATUS_H
@@ -18,7 +19,8 @@ enum bc_status {
     BC_ETYPE = 2,     /* an argument has the wrong kind */
     BC_ENOMEM = 3,    /* an allocation failed */
     BC_ESOLVER = 4,   /* a numerical solver failed; t_reached says where */
-    BC_EINTERNAL = 5  /* a bug: an invariant the kernel relies on did not hold */
+    BC_EINTERNAL = 5, /* a bug: an invariant the kernel relies on did not hold */
+    BC_EINTR = 6      /* cancelled (core/cancel.h): what was finished is kept; t_reached says where */
 };
 
 #define BC_MSG_LEN 512

@@ -72,9 +72,11 @@ typedef struct {
     const double *grid;
     int64_t n_grid;
     int64_t *visits;
+    bc_cancel *cancel;
 } sim_ctx;
 
-static void run_path(const sim_ctx *c, int64_t p, double *cum)
+/* One path; 0, or 1 when cancelled part-way (lengths[p] then stays 0). */
+static int run_path(const sim_ctx *c, int64_t p, double *cum)
 {
     const bc_mc_chain *ch = c->ch;
     const int n_a = ch->n_a, n_mid = ch->n_v - 2 > 0 ? ch->n_v - 2 : 0;
@@ -88,6 +90,7 @@ static void run_path(const sim_ctx *c, int64_t p, double *cum)
     int64_t length = c->max_steps + 1;
     int64_t k;
     for (k = 0; k < c->max_steps; ++k) {
+        if ((k & 0xFFFF) == 0xFFFF && bc_cancelled(c->cancel)) return 1;
         if (vout != NULL) vout[k] = v;
         int iv = speed_bin(c->mid, n_mid, v);
         int64_t s_idx = state_index(ch, iv, ia);
@@ -129,6 +132,7 @@ static void run_path(const sim_ctx *c, int64_t p, double *cum)
     if (K != NULL)
         while (g < c->n_grid) K[g++] = cnt;
     c->lengths[p] = length;
+    return 0;
 }
 
 typedef struct {
@@ -140,14 +144,17 @@ static int run_range(void *ctx, int64_t begin, int64_t end)
     const sim_ctx *c = ((const range_ctx *)ctx)->c;
     double *cum = malloc(sizeof(double) * (size_t)c->ch->n_a);
     if (cum == NULL) return BC_ENOMEM;
-    for (int64_t p = begin; p < end; ++p) run_path(c, p, cum);
+    int st = BC_OK;
+    for (int64_t p = begin; p < end && st == BC_OK; ++p)
+        if (bc_cancelled(c->cancel) || run_path(c, p, cum)) st = BC_EINTR;
     free(cum);
-    return BC_OK;
+    return st;
 }
 
 int bc_mc_simulate(const bc_mc_chain *ch, uint64_t seed, int64_t n_paths, int64_t max_steps, int terminate,
                    int64_t *lengths, const int64_t *offsets, double *speeds,
-                   const double *grid, int64_t n_grid, int64_t *visits, int nthreads, bc_err *err)
+                   const double *grid, int64_t n_grid, int64_t *visits, int nthreads, bc_cancel *cancel,
+                   bc_err *err)
 {
     double *mid = NULL;
     int st = BC_OK;
@@ -166,10 +173,11 @@ int bc_mc_simulate(const bc_mc_chain *ch, uint64_t seed, int64_t n_paths, int64_
         goto fail;
     }
     for (int j = 0; j < n_mid; ++j) mid[j] = 0.5 * (ch->speed_grid[j + 1] + ch->speed_grid[j + 2]);
-    sim_ctx c = { ch, mid, seed, max_steps, terminate, lengths, offsets, speeds, grid, n_grid, visits };
+    sim_ctx c = { ch, mid, seed, max_steps, terminate, lengths, offsets, speeds, grid, n_grid, visits, cancel };
     range_ctx rc = { &c };
     st = bc_parallel_for(nthreads, n_paths, 8, run_range, &rc);
-    if (st != BC_OK) bc_fail(err, st, "cycles: out of memory in a worker");
+    if (st == BC_EINTR) bc_fail(err, st, "cycle sampling interrupted (paths not finished have length 0)");
+    else if (st != BC_OK) bc_fail(err, st, "cycles: out of memory in a worker");
 fail:
     free(mid);
     return st;

@@ -14,6 +14,7 @@
 
 #include <stdint.h>
 
+#include "core/cancel.h"
 #include "core/status.h"
 
 typedef struct {
@@ -35,9 +36,12 @@ typedef struct {
  *                           k < max_steps) at a distance <= grid[g] (grid increasing)
  * terminate == 0 ignores p_off and renormalises nothing: rows of P must then be the
  * continuation law P / (1 - p_off).
+ * cancel (core/cancel.h; NULL: never), polled between paths and every 65536 steps: BC_EINTR, with
+ * lengths[p] = 0 for every path not finished.
  */
 int bc_mc_simulate(const bc_mc_chain *ch, uint64_t seed, int64_t n_paths, int64_t max_steps, int terminate,
                    int64_t *lengths, const int64_t *offsets, double *speeds,
-                   const double *grid, int64_t n_grid, int64_t *visits, int nthreads, bc_err *err);
+                   const double *grid, int64_t n_grid, int64_t *visits, int nthreads, bc_cancel *cancel,
+                   bc_err *err);
 
 #endif /* BC_CYCLES_H */

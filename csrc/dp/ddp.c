@@ -157,7 +157,8 @@ static int check_table(const bc_ddp_problem *pb, const int64_t *stride, int64_t 
 }
 
 int bc_ddp_backward(const bc_ddp_problem *pb, int64_t nsteps, const int32_t *step_table, const int32_t *forced,
-                    const double *terminal, double *value0, uint8_t *policy, int nthreads, bc_err *err)
+                    const double *terminal, double *value0, uint8_t *policy, int nthreads, bc_cancel *cancel,
+                    bc_err *err)
 {
     const int n = pb->ncell;
     if (n < 1 || n > BC_DDP_MAXCELLS) return bc_fail(err, BC_EVALUE, "ncell = %d; 1 to %d cells are supported", n, BC_DDP_MAXCELLS);
@@ -192,6 +193,13 @@ int bc_ddp_backward(const bc_ddp_problem *pb, int64_t nsteps, const int32_t *ste
     memcpy(va, terminal, (size_t)S * sizeof *va);
     int status = BC_OK;
     for (int64_t k = nsteps - 1; k >= 0; --k) {
+        if (bc_cancelled(cancel)) {
+            status = bc_fail(err, BC_EINTR, "DDP interrupted: steps %lld .. %lld of %lld done", (long long)k + 1,
+                             (long long)nsteps - 1, (long long)nsteps);
+            err->t_reached = (double)(k + 1);
+            memcpy(value0, va, (size_t)S * sizeof *va);
+            break;
+        }
         st.tab = &pb->tables[step_table[k]];
         st.forced = forced != NULL ? forced[k] : -1;
         st.vnext = va;

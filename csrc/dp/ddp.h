@@ -33,6 +33,7 @@
 
 #include <stdint.h>
 
+#include "core/cancel.h"
 #include "core/status.h"
 
 #define BC_DDP_MAXCELLS 6
@@ -72,8 +73,11 @@ static inline int bc_ddp_nmulti(int n) { return (1 << n) - n - 1; }
  * is V_K; value0 (S) receives V_0; policy (K x S) the optimal configuration of each step.
  * forced (K, may be NULL): where forced[k] >= 0 only that configuration is allowed at step k,
  * which evaluates a fixed schedule on the same grid (its V_0 bounds the optimum from above).
+ * cancel (core/cancel.h, polled between steps; NULL: never): BC_EINTR, value0 then holds V_k of the
+ * last step k done (err->t_reached = k) and policy the rows k .. K-1.
  */
 int bc_ddp_backward(const bc_ddp_problem *pb, int64_t nsteps, const int32_t *step_table, const int32_t *forced,
-                    const double *terminal, double *value0, uint8_t *policy, int nthreads, bc_err *err);
+                    const double *terminal, double *value0, uint8_t *policy, int nthreads, bc_cancel *cancel,
+                    bc_err *err);
 
 #endif /* BC_DDP_H */

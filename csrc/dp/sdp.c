@@ -411,7 +411,7 @@ static int64_t sdp_list_entries(const bc_sdp_problem *pb, const double *g, const
 }
 
 int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *pos, double *J, int max_iter,
-                    double tol, int *iters, double *resid, int nthreads, bc_err *err)
+                    double tol, int *iters, double *resid, int nthreads, bc_cancel *cancel, bc_err *err)
 {
     const int64_t S = bc_sdp_nstates(pb), G = bc_sdp_ngrid3(pb), na = pb->na, R = pb->nv * pb->na;
     const int64_t nap = (na + SDP_LANES - 1) / SDP_LANES * SDP_LANES;
@@ -477,6 +477,10 @@ int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *po
     const int64_t nblock_e = (nent + SDP_EVAL_BLOCK - 1) / SDP_EVAL_BLOCK;
     double *cur = buf0, *nxt = buf1;   /* Jacobi sweeps, swapping the two buffers */
     for (int it = 0; it < max_iter; ++it) {
+        if (bc_cancelled(cancel)) {
+            st = bc_fail(err, BC_EINTR, "policy evaluation interrupted after %d sweeps", it);
+            break;
+        }
         job.cur = cur;
         job.nxt = nxt;
         st = bc_parallel_for(nthreads, nblock_e, 1, entries_range, &job);

@@ -33,6 +33,7 @@
 
 #include <stdint.h>
 
+#include "core/cancel.h"
 #include "core/status.h"
 
 typedef struct bc_sdp_problem {
@@ -92,10 +93,11 @@ int bc_sdp_improve(const bc_sdp_problem *pb, const double *g, const double *J, d
  * Truncated policy evaluation (eq. 3.20): J <- T_mu J repeated until
  * ||J_{n+1} - J_n||_inf / ||J_{n+1}||_inf <= tol or max_iter sweeps.  J is updated in place
  * (Jacobi sweeps through a workspace); *iters and *resid report the sweeps done and the last
- * relative change.  A non-finite J is BC_ESOLVER (J then holds the last finite iterate).
+ * relative change.  A non-finite J is BC_ESOLVER (J then holds the last finite iterate); a cancel
+ * (core/cancel.h, polled between sweeps; NULL: never) is BC_EINTR with J the last iterate.
  */
 int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *pos, double *J, int max_iter,
-                    double tol, int *iters, double *resid, int nthreads, bc_err *err);
+                    double tol, int *iters, double *resid, int nthreads, bc_cancel *cancel, bc_err *err);
 
 /*
  * The expected cost-to-go field before interpolation, for every chain row r = iv*na + ia:

@@ -25,6 +25,7 @@ typedef struct {
     int64_t max_len;
     atomic_llong next;
     atomic_int status;   /* the first worker failure that is not a cycle's own (memory, set-up) */
+    bc_cancel *cancel;   /* polled between cycles and inside each (a cancelled cycle's row stays NaN) */
 } eval_job;
 
 /* The totals of a run's rows (the steps it made). */
@@ -87,6 +88,11 @@ static int eval_worker(void *vctx, int64_t begin, int64_t end)
     for (;;) {
         const int64_t i = (int64_t)atomic_fetch_add(&job->next, 1);
         if (i >= job->ncyc || atomic_load(&job->status) != BC_OK) break;
+        if (bc_cancelled(job->cancel)) {
+            int expected = BC_OK;
+            atomic_compare_exchange_strong(&job->status, &expected, BC_EINTR);
+            break;
+        }
         const double *v = job->speeds + job->offsets[i];
         const int64_t n = job->offsets[i + 1] - job->offsets[i] - 1;
         const double soc0 = job->soc0[i];
@@ -96,8 +102,13 @@ static int eval_worker(void *vctx, int64_t begin, int64_t end)
         double soc_end = soc0, we_end = 0.0;
         long fb = 0;
         bc_err_clear(&err);
-        if (n > 0)
-            bc_phev_run(c, &w, &pl, n, v, soc0, 0.0, rec, irec, &nsteps, &term, &soc_end, &we_end, &fb, &err);
+        if (n > 0 &&
+            bc_phev_run(c, &w, &pl, n, v, soc0, 0.0, rec, irec, &nsteps, &term, &soc_end, &we_end, &fb, job->cancel,
+                        &err) == BC_EINTR) {
+            int expected = BC_OK;
+            atomic_compare_exchange_strong(&job->status, &expected, BC_EINTR);
+            break;
+        }
         totals(c, job->ps, v, nsteps, rec, irec, soc0, soc_end, we_end, job->cs_threshold, term,
                job->metrics + i * BC_PHEV_NMET);
     }
@@ -110,7 +121,7 @@ static int eval_worker(void *vctx, int64_t begin, int64_t end)
 
 int bc_phev_evaluate(const bc_phev_ctrl *c, const bc_phev_plant_spec *ps, int64_t ncyc, const int64_t *offsets,
                      const double *speeds, const double *soc0, double cs_threshold, double *metrics, int nthreads,
-                     bc_err *err)
+                     bc_cancel *cancel, bc_err *err)
 {
     if (ncyc < 0) return bc_fail(err, BC_EVALUE, "cycles: negative count");
     if (ps->kind == BC_PHEV_P_DFN && (ps->model == NULL || !(ps->n_cells > 0.0)))
@@ -134,10 +145,13 @@ int bc_phev_evaluate(const bc_phev_ctrl *c, const bc_phev_plant_spec *ps, int64_
     job.max_len = max_len;
     atomic_init(&job.next, 0);
     atomic_init(&job.status, BC_OK);
+    job.cancel = cancel;
+    for (int64_t q = 0; q < ncyc * BC_PHEV_NMET; ++q) metrics[q] = NAN;   /* rows not run stay NaN */
     int nt = nthreads < 1 ? 1 : nthreads;
     if (nt > ncyc) nt = (int)(ncyc > 0 ? ncyc : 1);
     int st = bc_parallel_for(nt, nt, 1, eval_worker, &job);
     if (st == BC_OK) st = atomic_load(&job.status);
+    if (st == BC_EINTR) return bc_fail(err, st, "evaluate interrupted (cycles not finished have NaN rows)");
     if (st == BC_ENOMEM) return bc_fail(err, st, "evaluate: no memory for a worker's records");
     if (st != BC_OK) return bc_fail(err, st, "evaluate: a worker could not start (DFN simulator set-up?)");
     return BC_OK;

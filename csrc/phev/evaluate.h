@@ -11,6 +11,7 @@
 #ifndef BC_PHEV_EVALUATE_H
 #define BC_PHEV_EVALUATE_H
 
+#include "core/cancel.h"
 #include "phev/loop.h"
 
 /* Per-cycle totals, in this order (battctl reads the names PHEV_METRICS). */
@@ -39,6 +40,6 @@ typedef struct {
  */
 int bc_phev_evaluate(const bc_phev_ctrl *c, const bc_phev_plant_spec *ps, int64_t ncyc, const int64_t *offsets,
                      const double *speeds, const double *soc0, double cs_threshold, double *metrics, int nthreads,
-                     bc_err *err);
+                     bc_cancel *cancel, bc_err *err);
 
 #endif /* BC_PHEV_EVALUATE_H */

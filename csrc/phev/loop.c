@@ -15,7 +15,7 @@ const char *const bc_phev_irec_names[BC_PHEV_NIREC] = { BC_PHEV_IREC(BC_NAME) };
 
 int bc_phev_run(const bc_phev_ctrl *c, bc_phev_work *w, const bc_phev_plant *pl, int64_t n, const double *speed,
                 double soc0, double we0, double *rec, int32_t *irec, int64_t *nsteps, int *term, double *soc_end,
-                double *we_end, long *fallbacks, bc_err *err)
+                double *we_end, long *fallbacks, bc_cancel *cancel, bc_err *err)
 {
     *fallbacks = 0;
     *nsteps = 0;
@@ -29,6 +29,10 @@ int bc_phev_run(const bc_phev_ctrl *c, bc_phev_work *w, const bc_phev_plant *pl,
     double soc = soc0, we = we0;
     bc_phev_choice ch;
     for (int64_t k = 0; k < n; ++k) {
+        if ((k & 63) == 63 && bc_cancelled(cancel)) {
+            err->t_reached = (double)k * dt;
+            return bc_fail(err, BC_EINTR, "closed loop interrupted at step %lld (t = %g s)", (long long)k, (double)k * dt);
+        }
         const double x[4] = { we, speed[k], soc, (speed[k + 1] - speed[k]) / dt };
         bc_err e2;
         bc_err_clear(&e2);

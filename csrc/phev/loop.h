@@ -14,6 +14,7 @@
 #ifndef BC_PHEV_LOOP_H
 #define BC_PHEV_LOOP_H
 
+#include "core/cancel.h"
 #include "dfn/sim/plant.h"
 #include "phev/controller.h"
 
@@ -58,9 +59,10 @@ typedef struct {
  * Drive speed[0..n] (n steps) from (soc0, we0).  rec (n, BC_PHEV_NREC) and irec (n, BC_PHEV_NIREC)
  * receive the rows, *nsteps the rows written, *term the termination (BC_PHEV_T_*); soc_end and
  * we_end the state after the last step written, *fallbacks the DFN steps whose BDF run IDA repeated.
+ * cancel (core/cancel.h; NULL: never), polled every 64 steps: BC_EINTR with the rows so far.
  */
 int bc_phev_run(const bc_phev_ctrl *c, bc_phev_work *w, const bc_phev_plant *pl, int64_t n, const double *speed,
                 double soc0, double we0, double *rec, int32_t *irec, int64_t *nsteps, int *term, double *soc_end,
-                double *we_end, long *fallbacks, bc_err *err);
+                double *we_end, long *fallbacks, bc_cancel *cancel, bc_err *err);
 
 #endif /* BC_PHEV_LOOP_H */

@@ -20,12 +20,53 @@ static PyObject *bc_exception_type(PyObject *module, int status)
     }
 }
 
+static int poll_signals(void *ctx)
+{
+    (void)ctx;
+    PyGILState_STATE g = PyGILState_Ensure();
+    const int r = PyErr_CheckSignals();
+    PyGILState_Release(g);
+    return r != 0;
+}
+
+void bc_cancel_arm(bc_cancel *c) { bc_cancel_init(c, poll_signals, NULL); }
+
+PyObject *bc_errorf(PyObject *type, const char *fmt, ...)
+{
+    char buf[BC_MSG_LEN];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    PyErr_SetString(type, buf);
+    return NULL;
+}
+
 PyObject *bc_raise(PyObject *module, const bc_err *err, PyObject *partial)
 {
     const char *msg = err->msg[0] ? err->msg : "battctl kernel failed";
     PyObject *type = bc_exception_type(module, err->status);
     if (err->status == BC_ENOMEM && !err->msg[0]) return PyErr_NoMemory();
-    if (err->status != BC_ESOLVER || type == PyExc_RuntimeError) {
+    if (err->status == BC_EINTR) {
+        /* the signal handler's exception is pending: a KeyboardInterrupt becomes battctl.Interrupted
+         * (a KeyboardInterrupt subclass carrying the partial result); any other exception stays */
+        bc_module_state *st = (bc_module_state *)PyModule_GetState(module);
+        PyObject *et = NULL, *ev = NULL, *tb = NULL;
+        PyErr_Fetch(&et, &ev, &tb);
+        if (et != NULL && !PyErr_GivenExceptionMatches(et, PyExc_KeyboardInterrupt)) {
+            PyErr_Restore(et, ev, tb);
+            return NULL;
+        }
+        Py_XDECREF(et);
+        Py_XDECREF(ev);
+        Py_XDECREF(tb);
+        if (st == NULL || st->interrupted == NULL) {
+            PyErr_SetString(PyExc_KeyboardInterrupt, msg);
+            return NULL;
+        }
+        type = st->interrupted;
+    }
+    if ((err->status != BC_ESOLVER && err->status != BC_EINTR) || type == PyExc_RuntimeError) {
         PyErr_SetString(type, msg);
         return NULL;
     }
@@ -109,7 +150,7 @@ int bc_arr_finite(const bc_arr *x)
     const npy_intp n = PyArray_SIZE(x->a);
     for (npy_intp k = 0; k < n; ++k)
         if (!isfinite(v[k])) {
-            PyErr_Format(PyExc_ValueError, "%s: element %zd is not finite (%g)", x->name, (Py_ssize_t)k, v[k]);
+            bc_errorf(PyExc_ValueError, "%s: element %zd is not finite (%g)", x->name, (Py_ssize_t)k, v[k]);
             return -1;
         }
     return 0;
@@ -143,7 +184,7 @@ int bc_conv_finite(PyObject *obj, void *p)
         return 0;
     }
     if (!isfinite(v)) {
-        PyErr_Format(PyExc_ValueError, "%s: must be finite, got %g", r->name, v);
+        bc_errorf(PyExc_ValueError, "%s: must be finite, got %g", r->name, v);
         return 0;
     }
     r->value = v;

@@ -19,11 +19,22 @@
 #endif
 #include <numpy/arrayobject.h>
 
+#include "core/cancel.h"
 #include "core/status.h"
 
 typedef struct {
     PyObject *solver_error;   /* battctl.errors.SolverError */
+    PyObject *interrupted;    /* battctl.errors.Interrupted */
 } bc_module_state;
+
+/* Arm c on this thread for a kernel call that releases the GIL: it polls PyErr_CheckSignals, so Ctrl-C
+ * stops the kernel within about BC_CANCEL_PERIOD s (the kernel returns BC_EINTR; bc_raise turns it into
+ * battctl.Interrupted with the partial result). */
+void bc_cancel_arm(bc_cancel *c);
+
+/* Set `type` with a printf-formatted message (C's %g, %e and %zd, which PyErr_Format lacks for floats)
+ * and return NULL. */
+PyObject *bc_errorf(PyObject *type, const char *fmt, ...);
 
 /* Raise the exception for err->status and return NULL.  BC_ESOLVER carries t_reached
  * and `partial` (may be NULL) as attributes of battctl.SolverError. */

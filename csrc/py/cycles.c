@@ -65,7 +65,7 @@ static int check_chain(const mc_handle *h, npy_intp n_v, npy_intp n_a)
             s += q;
         }
         if (!(s <= 1.0 + 1e-9)) {
-            PyErr_Format(PyExc_ValueError, "P: row %zd sums to %.12g, above 1", (Py_ssize_t)r, s);
+            bc_errorf(PyExc_ValueError, "P: row %zd sums to %.12g, above 1", (Py_ssize_t)r, s);
             return -1;
         }
         continue;
@@ -172,13 +172,15 @@ static PyObject *py_mc_simulate(PyObject *module, PyObject *args)
     bc_err err;
     bc_err_clear(&err);
     int st;
+    bc_cancel cancel;
+    bc_cancel_arm(&cancel);
     Py_BEGIN_ALLOW_THREADS
     st = bc_mc_simulate(ch, (uint64_t)seed, n_paths, max_steps, terminate, (int64_t *)PyArray_DATA(lengths), NULL,
                         NULL, grid ? (const double *)PyArray_DATA(grid) : NULL, n_grid,
-                        visits ? (int64_t *)PyArray_DATA(visits) : NULL, nthreads, &err);
+                        visits ? (int64_t *)PyArray_DATA(visits) : NULL, nthreads, &cancel, &err);
     Py_END_ALLOW_THREADS
     if (st != BC_OK) {
-        bc_raise(module, &err, NULL);
+        bc_raise(module, &err, st == BC_EINTR ? (PyObject *)lengths : NULL);   /* partial: lengths, 0 = unfinished */
         goto done;
     }
     if (want_speeds) {
@@ -205,7 +207,7 @@ static PyObject *py_mc_simulate(PyObject *module, PyObject *args)
         }
         Py_BEGIN_ALLOW_THREADS
         st = bc_mc_simulate(ch, (uint64_t)seed, n_paths, max_steps, terminate, (int64_t *)PyArray_DATA(lengths2), o,
-                            (double *)PyArray_DATA(speeds), NULL, 0, NULL, nthreads, &err);
+                            (double *)PyArray_DATA(speeds), NULL, 0, NULL, nthreads, &cancel, &err);
         Py_END_ALLOW_THREADS
         int same = st == BC_OK && memcmp(PyArray_DATA(lengths2), L, (size_t)n_paths * sizeof(int64_t)) == 0;
         Py_DECREF(lengths2);

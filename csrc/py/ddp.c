@@ -197,12 +197,21 @@ static PyObject *py_ddp_backward(PyObject *module, PyObject *args)
     bc_err err;
     bc_err_clear(&err);
     int st;
+    bc_cancel cancel;
+    bc_cancel_arm(&cancel);
     Py_BEGIN_ALLOW_THREADS
     st = bc_ddp_backward(pb, K, st_tab, forced.a ? (const int32_t *)PyArray_DATA(forced.a) : NULL, bc_arr_f64(&term),
-                         (double *)PyArray_DATA(value0), (uint8_t *)PyArray_DATA(policy), nthreads, &err);
+                         (double *)PyArray_DATA(value0), (uint8_t *)PyArray_DATA(policy), nthreads, &cancel, &err);
     Py_END_ALLOW_THREADS
     if (st != BC_OK) {
-        bc_raise(module, &err, NULL);
+        /* interrupted: (V_k, the policy rows of steps k .. K-1) with t_reached = k */
+        PyObject *partial = NULL;
+        if (st == BC_EINTR) {
+            PyObject *rows = PySequence_GetSlice((PyObject *)policy, (Py_ssize_t)err.t_reached, (Py_ssize_t)K);
+            partial = rows ? Py_BuildValue("(ON)", (PyObject *)value0, rows) : NULL;
+        }
+        bc_raise(module, &err, partial);
+        Py_XDECREF(partial);
         goto done;
     }
     result = Py_BuildValue("OO", (PyObject *)value0, (PyObject *)policy);

@@ -73,7 +73,7 @@ static PyObject *py_rest(PyObject *module, PyObject *args)
         return NULL;
     PyObject *result = NULL;
     if (!(soc >= 0.0 && soc <= 1.0))
-        PyErr_Format(PyExc_ValueError, "soc: must be in [0, 1], got %g", soc);
+        bc_errorf(PyExc_ValueError, "soc: must be in [0, 1], got %g", soc);
     else if (d.a == NULL || (bc_arr_size_is(&d, bc_dfn_sim_model(SIM(h))->nn) == 0 && bc_arr_finite(&d) == 0)) {
         bc_dfn_sim_rest(SIM(h), t.value, soc, bc_arr_f64(&d));
         result = Py_None;
@@ -85,8 +85,9 @@ static PyObject *py_rest(PyObject *module, PyObject *args)
 }
 
 /* The schedule's checks: the times (bc_check_schedule_times), one mode and one finite value per
- * segment, modes in range. */
-static int check_schedule(const bc_arr *segt, const bc_arr *segm, const bc_arr *segv, const bc_arr *tout)
+ * segment, modes in range, voltage holds in the cell's window. */
+static int check_schedule(const bc_dfn_model *m, const bc_arr *segt, const bc_arr *segm, const bc_arr *segv,
+                          const bc_arr *tout)
 {
     if (bc_check_schedule_times(segt, tout) < 0) return -1;
     const npy_intp nseg = bc_arr_dim(segt, 0) - 1;
@@ -97,6 +98,9 @@ static int check_schedule(const bc_arr *segt, const bc_arr *segm, const bc_arr *
             PyErr_Format(PyExc_ValueError, "seg_mode: unknown mode %d at %zd", md[k], (Py_ssize_t)k);
             return -1;
         }
+    const double *v = bc_arr_f64(segv);
+    for (npy_intp k = 0; k < nseg; ++k)
+        if (bc_check_dfn_target(m, md[k], v[k], "seg_val") < 0) return -1;
     return 0;
 }
 
@@ -113,7 +117,9 @@ static PyObject *py_run(PyObject *module, PyObject *args)
     bc_dfn_sim *s = SIM(h);
     PyArrayObject *out = NULL, *outy = NULL;
     PyObject *result = NULL;
-    if (check_schedule(&segt, &segm, &segv, &tout) < 0 || bc_arr_size_is(&lim, BC_DFN_NLIM) < 0) goto done;
+    if (check_schedule(bc_dfn_sim_model(s), &segt, &segm, &segv, &tout) < 0 || bc_arr_size_is(&lim, BC_DFN_NLIM) < 0 ||
+        bc_check_dfn_limits(bc_arr_f64(&lim)) < 0)
+        goto done;
     const int64_t nseg = bc_arr_dim(&segt, 0) - 1, nout = bc_arr_dim(&tout, 0), n = bc_dfn_sim_model(s)->n;
     npy_intp dims[2] = { (npy_intp)(nout + 1), BC_DFN_NOUT };
     out = (PyArrayObject *)PyArray_ZEROS(2, dims, NPY_FLOAT64, 0);
@@ -127,11 +133,15 @@ static PyObject *py_run(PyObject *module, PyObject *args)
     bc_err_clear(&err);
     int64_t nrow = 0;
     int term = 0, st;
+    bc_cancel cancel;
+    bc_cancel_arm(&cancel);
+    bc_dfn_sim_set_cancel(s, &cancel);
     Py_BEGIN_ALLOW_THREADS
     st = bc_dfn_sim_run(s, nseg, bc_arr_f64(&segt), (const int *)PyArray_DATA(segm.a), bc_arr_f64(&segv), nout,
                         bc_arr_f64(&tout), bc_arr_f64(&lim), (double *)PyArray_DATA(out),
                         outy ? (double *)PyArray_DATA(outy) : NULL, &nrow, &term, &err);
     Py_END_ALLOW_THREADS
+    bc_dfn_sim_set_cancel(s, NULL);
     /* keep only the rows written */
     PyObject *rows = PySequence_GetSlice((PyObject *)out, 0, (Py_ssize_t)nrow);
     PyObject *yrows = outy ? PySequence_GetSlice((PyObject *)outy, 0, (Py_ssize_t)nrow) : (Py_INCREF(Py_None), Py_None);
@@ -178,6 +188,11 @@ static PyObject *py_step(PyObject *module, PyObject *args)
         return NULL;
     }
     bc_dfn_sim *s = SIM(h);
+    if (bc_check_dfn_target(bc_dfn_sim_model(s), (int)mode.value, value.value, "value") < 0 ||
+        bc_check_dfn_limits(lim) < 0) {
+        bc_hold_release(&h);
+        return NULL;
+    }
     const double t0 = bc_dfn_sim_time(s);
     const double d0 = bc_dfn_sim_mean_delta(s);
     double seg_t[2] = { t0, t0 + dt }, out[2 * BC_DFN_NOUT];
@@ -219,6 +234,11 @@ static PyObject *py_power_step(PyObject *module, PyObject *args)
     if (!PyArg_ParseTuple(args, "O&O&O&ddd", bc_conv_hold, &h, bc_conv_finite, &p, bc_conv_finite, &dt, &qw, &vmin,
                           &vmax))
         return NULL;
+    if (!(dt.value > 0.0) || !(qw > 0.0) || !isfinite(qw) || !(vmin > 0.0) || !(vmax > vmin) || !isfinite(vmax)) {
+        bc_hold_release(&h);
+        return bc_errorf(PyExc_ValueError, "dt_s, q_window_As, v_min, v_max: need dt_s > 0, q_window_As > 0 and "
+                         "0 < v_min < v_max (got %g s, %g As, %g .. %g V)", dt.value, qw, vmin, vmax);
+    }
     bc_dfn_sim *s = SIM(h);
     bc_dfn_plant_out o;
     bc_err err;

@@ -23,4 +23,12 @@ PyObject *bc_dfn_stats_tuple(const bc_dfn_stats *st);
  * non-decreasing entries (ValueError naming the array and the index otherwise; -1). */
 int bc_check_schedule_times(const bc_arr *segt, const bc_arr *tout);
 
+/* A segment's target: a voltage hold must lie in the model's window [v_window[0], v_window[1]] (outside it
+ * the cell is driven to a state it cannot reach, or drained); -1 with ValueError naming `name`. */
+int bc_check_dfn_target(const bc_dfn_model *m, int mode, double value, const char *name);
+
+/* A limits vector in the order of DFN_LIMITS (NaN: no limit): a voltage or SOC window with both ends set
+ * must not be empty; -1 with ValueError naming the limit. */
+int bc_check_dfn_limits(const double *lim);
+
 #endif /* BC_PY_DFN_H */

@@ -2,8 +2,9 @@
  * py/dfn_model.c -- the DFN model capsule and the functions of one model (battctl.cell.dfn is the
  * public API):
  *
- *   dfn_model(params, mesh) -> capsule       parameters in the order of DFN_PARAMS, mesh (nn, ns, np,
- *                                            nr_n, nr_p); validated and precomputed once
+ *   dfn_model(params, mesh, window) -> capsule   parameters in the order of DFN_PARAMS, mesh (nn, ns, np,
+ *                                            nr_n, nr_p), the voltage window (v_min, v_max) [V];
+ *                                            validated and precomputed once
  *   dfn_layout(model) -> (n, mu, ml, diff_id, scales)
  *   dfn_residual(model, y, yp, mode, value) -> res
  *   dfn_jacobian(model, y, yp, cj, mode, value, floor, analytic) -> (dense dF/dy + cj dF/dy', colours)
@@ -41,7 +42,12 @@ static PyObject *py_model(PyObject *module, PyObject *args)
 {
     bc_arr par = BC_ARR("params", NPY_FLOAT64, 1, 1);
     PyObject *mesh;
-    if (!PyArg_ParseTuple(args, "O&O", bc_conv_array, &par, &mesh)) return NULL;
+    double vw[2];
+    if (!PyArg_ParseTuple(args, "O&O(dd)", bc_conv_array, &par, &mesh, &vw[0], &vw[1])) return NULL;
+    if (!(vw[0] > 0.0) || !(vw[1] > vw[0]) || !isfinite(vw[1])) {
+        bc_arr_release(&par);
+        return bc_errorf(PyExc_ValueError, "window: expected 0 < v_min < v_max, finite, got (%g, %g) V", vw[0], vw[1]);
+    }
     int nn, ns, np, nrn, nrp;
     if (bc_arr_size_is(&par, bc_dfn_param_count()) < 0 || bc_arr_finite(&par) < 0 || !PyTuple_Check(mesh)) {
         if (!PyErr_Occurred()) PyErr_SetString(PyExc_TypeError, "mesh: expected a tuple (nn, ns, np, nr_n, nr_p)");
@@ -63,6 +69,8 @@ static PyObject *py_model(PyObject *module, PyObject *args)
         free(m);
         return bc_raise(module, &err, NULL);
     }
+    m->v_window[0] = vw[0];
+    m->v_window[1] = vw[1];
     PyObject *cap = PyCapsule_New(m, BC_DFN_MODEL_CAPSULE, model_destructor);
     if (cap == NULL) free(m);
     return cap;
@@ -233,7 +241,7 @@ static PyObject *py_rest_state(PyObject *module, PyObject *args)
     if (!PyArg_ParseTuple(args, "O&dO&", bc_conv_dfn_model, &m, &soc, bc_conv_array_opt, &d)) return NULL;
     if (!(soc >= 0.0 && soc <= 1.0)) {
         bc_arr_release(&d);
-        return PyErr_Format(PyExc_ValueError, "soc: must be in [0, 1], got %g", soc);
+        return bc_errorf(PyExc_ValueError, "soc: must be in [0, 1], got %g", soc);
     }
     if (d.a != NULL && (bc_arr_size_is(&d, m->nn) < 0 || bc_arr_finite(&d) < 0)) {
         bc_arr_release(&d);
@@ -289,6 +297,27 @@ int bc_check_schedule_times(const bc_arr *segt, const bc_arr *tout)
     return 0;
 }
 
+int bc_check_dfn_target(const bc_dfn_model *m, int mode, double value, const char *name)
+{
+    if (mode == BC_DFN_VOLTAGE && !(value >= m->v_window[0] && value <= m->v_window[1])) {
+        bc_errorf(PyExc_ValueError, "%s: a voltage hold of %g V is outside the cell's window [%g, %g] V", name, value,
+                  m->v_window[0], m->v_window[1]);
+        return -1;
+    }
+    return 0;
+}
+
+int bc_check_dfn_limits(const double *lim)
+{
+    for (int k = 0; k + 1 < 4; k += 2)  /* (voltage_min, voltage_max), (soc_min, soc_max) */
+        if (!isnan(lim[k]) && !isnan(lim[k + 1]) && !(lim[k + 1] > lim[k])) {
+            bc_errorf(PyExc_ValueError, "%s: the window is empty (%g .. %g)", bc_dfn_limit_names[k + 1], lim[k],
+                      lim[k + 1]);
+            return -1;
+        }
+    return 0;
+}
+
 int bc_dfn_add_names(PyObject *module)
 {
     const char *params[256];
@@ -312,7 +341,7 @@ int bc_dfn_add_names(PyObject *module)
 }
 
 PyMethodDef bc_dfn_model_methods[] = {
-    { "dfn_model", py_model, METH_VARARGS, "dfn_model(params, mesh) -> capsule: a validated DFN model." },
+    { "dfn_model", py_model, METH_VARARGS, "dfn_model(params, mesh, (v_min, v_max)) -> capsule: a validated DFN model." },
     { "dfn_layout", py_layout, METH_VARARGS, "dfn_layout(model) -> (n, mu, ml, diff_id, scales)." },
     { "dfn_residual", py_residual, METH_VARARGS, "dfn_residual(model, y, yp, mode, value) -> F(y, y')." },
     { "dfn_jacobian", py_jacobian, METH_VARARGS,

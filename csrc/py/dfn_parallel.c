@@ -110,10 +110,14 @@ static PyObject *py_run(PyObject *module, PyObject *args)
     bc_err_clear(&err);
     int64_t nrow = 0;
     int term = 0, st;
+    bc_cancel cancel;
+    bc_cancel_arm(&cancel);
+    bc_dfn_parallel_set_cancel(s, &cancel);
     Py_BEGIN_ALLOW_THREADS
     st = bc_dfn_parallel_run(s, nseg, bc_arr_f64(&segt), bc_arr_f64(&segI), (const int *)PyArray_DATA(segw.a), nout,
                              bc_arr_f64(&tout), bc_arr_f64(&lim), (double *)PyArray_DATA(out), &nrow, &term, &err);
     Py_END_ALLOW_THREADS
+    bc_dfn_parallel_set_cancel(s, NULL);
     PyObject *rows = PySequence_GetSlice((PyObject *)out, 0, (Py_ssize_t)nrow);
     PyObject *stats = stats_tuple(s);
     if (rows == NULL || stats == NULL) {

@@ -5,6 +5,8 @@
 #include "py/common.h"
 #include "selftest/ida_check.h"
 
+#include <math.h>
+
 static PyObject *py_ida_check(PyObject *module, PyObject *args)
 {
     double k1, k2, y0, y3g, rtol, atol;
@@ -15,6 +17,24 @@ static PyObject *py_ida_check(PyObject *module, PyObject *args)
         return NULL;
     PyArrayObject *tout = bc_f64_array(tout_obj, "tout", 1, 1);
     if (tout == NULL) return NULL;
+    /* The kernel starts IDACalcIC at tout[0] and integrates to each time in turn. */
+    const double *tv = (const double *)PyArray_DATA(tout);
+    const npy_intp nt = PyArray_DIM(tout, 0);
+    const char *bad = nt < 1 ? "tout: needs at least one output time" : NULL;
+    for (npy_intp k = 0; bad == NULL && k < nt; ++k)
+        if (!isfinite(tv[k]) || !(tv[k] > (k ? tv[k - 1] : 0.0)))
+            bad = "tout: output times must be finite, > 0 and strictly increasing";
+    if (bad == NULL && (!isfinite(k1) || !isfinite(k2) || !isfinite(y0) || !isfinite(y3g) || !(k1 > 0.0) ||
+                        !(k2 > 0.0) || k1 == k2))
+        bad = "k1, k2: must be positive, finite and different (y0 and y3_guess finite)";
+    if (bad == NULL && (!(rtol > 0.0) || !isfinite(rtol) || !(atol > 0.0) || !isfinite(atol)))
+        bad = "rtol, atol: must be positive and finite";
+    if (bad == NULL && (max_steps < 0 || max_steps > 1000000000L)) bad = "max_steps: must be in [0, 1e9]";
+    if (bad != NULL) {
+        Py_DECREF(tout);
+        PyErr_SetString(PyExc_ValueError, bad);
+        return NULL;
+    }
     npy_intp dims[2] = { PyArray_DIM(tout, 0), 3 };
     PyArrayObject *y = (PyArrayObject *)PyArray_ZEROS(2, dims, NPY_FLOAT64, 0);
     if (y == NULL) {

@@ -9,6 +9,7 @@ static int core_traverse(PyObject *m, visitproc visit, void *arg)
 {
     bc_module_state *st = (bc_module_state *)PyModule_GetState(m);
     Py_VISIT(st->solver_error);
+    Py_VISIT(st->interrupted);
     return 0;
 }
 
@@ -16,6 +17,7 @@ static int core_clear(PyObject *m)
 {
     bc_module_state *st = (bc_module_state *)PyModule_GetState(m);
     Py_CLEAR(st->solver_error);
+    Py_CLEAR(st->interrupted);
     return 0;
 }
 
@@ -40,11 +42,13 @@ PyMODINIT_FUNC PyInit__core(void)
     if (m == NULL) return NULL;
     bc_module_state *st = (bc_module_state *)PyModule_GetState(m);
     st->solver_error = NULL;
+    st->interrupted = NULL;
     PyObject *errors = PyImport_ImportModule("battctl.errors");
     if (errors == NULL) goto fail;
     st->solver_error = PyObject_GetAttrString(errors, "SolverError");
+    st->interrupted = PyObject_GetAttrString(errors, "Interrupted");
     Py_DECREF(errors);
-    if (st->solver_error == NULL) goto fail;
+    if (st->solver_error == NULL || st->interrupted == NULL) goto fail;
 
     PyMethodDef *tables[] = {
         bc_interp_methods,

@@ -337,9 +337,11 @@ static PyObject *py_run(PyObject *module, PyObject *args)
     int term = 0, st;
     double soc_end = soc0.value, we_end = we0.value;
     long fallbacks = 0;
+    bc_cancel cancel;
+    bc_cancel_arm(&cancel);
     Py_BEGIN_ALLOW_THREADS
     st = bc_phev_run(c, &w, &pl, N - 1, bc_arr_f64(&sp), soc0.value, we0.value, (double *)PyArray_DATA(rec),
-                     (int32_t *)PyArray_DATA(irec), &nsteps, &term, &soc_end, &we_end, &fallbacks, &err);
+                     (int32_t *)PyArray_DATA(irec), &nsteps, &term, &soc_end, &we_end, &fallbacks, &cancel, &err);
     Py_END_ALLOW_THREADS
     bc_phev_work_free(&w);
     if (st != BC_OK) {
@@ -440,11 +442,13 @@ static PyObject *py_evaluate(PyObject *module, PyObject *args)
     bc_err err;
     bc_err_clear(&err);
     int st;
+    bc_cancel cancel;
+    bc_cancel_arm(&cancel);
     Py_BEGIN_ALLOW_THREADS
     st = bc_phev_evaluate(CTRL(h), &ps, n, o, bc_arr_f64(&sp), bc_arr_f64(&s0), cs, (double *)PyArray_DATA(met),
-                          nthreads, &err);
+                          nthreads, &cancel, &err);
     Py_END_ALLOW_THREADS
-    if (st != BC_OK) bc_raise(module, &err, NULL);
+    if (st != BC_OK) bc_raise(module, &err, st == BC_EINTR ? (PyObject *)met : NULL);   /* NaN rows: not run */
     else result = (PyObject *)met, met = NULL;
 done:
     Py_XDECREF(met);

@@ -306,10 +306,13 @@ static PyObject *py_grid_mask(PyObject *module, PyObject *args)
         bc_err err;
         bc_err_clear(&err);
         int status;
+        bc_cancel cancel;
+        bc_cancel_arm(&cancel);
         Py_BEGIN_ALLOW_THREADS
         status = bc_ps_grid_mask(PS_MODEL(h), g.ns, (const double *)PyArray_DATA(g.st), g.nu,
                                  (const double *)PyArray_DATA(g.ct), (uint32_t)reject, g.fp,
-                                 (uint8_t *)PyArray_DATA(mask), (int64_t *)PyArray_DATA(counts), nthreads, &err);
+                                 (uint8_t *)PyArray_DATA(mask), (int64_t *)PyArray_DATA(counts), nthreads, &cancel,
+                                 &err);
         Py_END_ALLOW_THREADS
         if (status != BC_OK) bc_raise(module, &err, NULL);
         else result = Py_BuildValue("OO", mask, counts);
@@ -355,6 +358,16 @@ static PyObject *py_grid_csr(PyObject *module, PyObject *args)
     }
     const int64_t *ip = (const int64_t *)PyArray_DATA(indptr);
     if (check_indptr(ip, g.ns) < 0) goto done;
+    const uint8_t *mk = (const uint8_t *)PyArray_DATA(mask);
+    for (npy_intp s = 0; s < g.ns; ++s) {
+        int64_t c = 0;
+        for (npy_intp u = 0; u < g.nu; ++u) c += mk[s * g.nu + u] != 0;
+        if (c != ip[s + 1] - ip[s]) {
+            PyErr_Format(PyExc_ValueError, "indptr: state %zd has %lld pairs, but the mask admits %lld",
+                         (Py_ssize_t)s, (long long)(ip[s + 1] - ip[s]), (long long)c);
+            goto done;
+        }
+    }
     npy_intp nnz = ip[g.ns];
     npy_intp d1[1] = { nnz }, d3[2] = { nnz, 3 };
     out[0] = (PyArrayObject *)PyArray_SimpleNew(1, d1, NPY_INT32);
@@ -365,12 +378,14 @@ static PyObject *py_grid_csr(PyObject *module, PyObject *args)
     bc_err err;
     bc_err_clear(&err);
     int status;
+    bc_cancel cancel;
+    bc_cancel_arm(&cancel);
     Py_BEGIN_ALLOW_THREADS
     status = bc_ps_grid_csr(PS_MODEL(h), g.ns, (const double *)PyArray_DATA(g.st), g.nu,
                             (const double *)PyArray_DATA(g.ct), g.fp, (const uint8_t *)PyArray_DATA(mask), ip,
                             (int32_t *)PyArray_DATA(out[0]), (double *)PyArray_DATA(out[1]),
                             (double *)PyArray_DATA(out[2]), (double *)PyArray_DATA(out[3]),
-                            (double *)PyArray_DATA(out[4]), nthreads, &err);
+                            (double *)PyArray_DATA(out[4]), nthreads, &cancel, &err);
     Py_END_ALLOW_THREADS
     if (status != BC_OK) bc_raise(module, &err, NULL);
     else result = Py_BuildValue("OOOOO", out[0], out[1], out[2], out[3], out[4]);

@@ -335,9 +335,11 @@ static PyObject *py_sdp_evaluate(PyObject *module, PyObject *args)
     int iters = 0;
     double resid = 0.0;
     int st;
+    bc_cancel cancel;
+    bc_cancel_arm(&cancel);
     Py_BEGIN_ALLOW_THREADS
     st = bc_sdp_evaluate(pb, (const double *)PyArray_DATA(g), (const int64_t *)PyArray_DATA(pos),
-                         (double *)PyArray_DATA(J), max_iter, tol, &iters, &resid, nthreads, &err);
+                         (double *)PyArray_DATA(J), max_iter, tol, &iters, &resid, nthreads, &cancel, &err);
     Py_END_ALLOW_THREADS
     if (st != BC_OK) {
         bc_raise(module, &err, (PyObject *)J);

@@ -392,6 +392,7 @@ typedef struct {
     const int64_t *indptr;
     int32_t *ctrl;
     double *next, *fuel, *pbatt, *icell;
+    bc_cancel *cancel;   /* polled every 256 states */
 } grid_ctx;
 
 /* Controls u and its predecessor give the same f when T_MG1 is ignored (see eval_prepped). */
@@ -413,6 +414,7 @@ static int mask_range(void *vctx, int64_t b, int64_t e)
     const grid_ctx *c = (const grid_ctx *)vctx;
     bc_ps_out o;
     for (int64_t s = b; s < e; ++s) {
+        if (((s - b) & 255) == 255 && bc_cancelled(c->cancel)) return BC_EINTR;
         const double *x = c->states + 4 * s;
         int64_t cnt = 0;
         uint8_t *row = c->mask + s * c->nu;
@@ -439,6 +441,7 @@ static int csr_range(void *vctx, int64_t b, int64_t e)
     const grid_ctx *c = (const grid_ctx *)vctx;
     bc_ps_out o;
     for (int64_t s = b; s < e; ++s) {
+        if (((s - b) & 255) == 255 && bc_cancelled(c->cancel)) return BC_EINTR;
         const double *x = c->states + 4 * s;
         const uint8_t *row = c->mask + s * c->nu;
         int64_t k = c->indptr[s];
@@ -462,24 +465,28 @@ static int csr_range(void *vctx, int64_t b, int64_t e)
 
 int bc_ps_grid_mask(const bc_ps_model *m, int64_t ns, const double *states, int64_t nu, const double *controls,
                     uint32_t reject, const bc_ps_feas *feas, uint8_t *mask, int64_t *counts, int nthreads,
-                    bc_err *err)
+                    bc_cancel *cancel, bc_err *err)
 {
     if (ns < 0 || nu < 0) return bc_fail(err, BC_EVALUE, "grid: negative size");
     bc_ps_model mf = *m;
     mf.feas = feas;
-    grid_ctx c = { &mf, states, controls, nu, reject, feas, mask, counts, NULL, NULL, NULL, NULL, NULL, NULL };
-    return bc_parallel_for(nthreads, ns, 64, mask_range, &c);
+    grid_ctx c = { &mf, states, controls, nu, reject, feas, mask, counts, NULL, NULL, NULL, NULL, NULL, NULL, cancel };
+    const int st = bc_parallel_for(nthreads, ns, 64, mask_range, &c);
+    if (st == BC_EINTR) return bc_fail(err, st, "grid_mask: interrupted");
+    return st;
 }
 
 int bc_ps_grid_csr(const bc_ps_model *m, int64_t ns, const double *states, int64_t nu, const double *controls,
                    const bc_ps_feas *feas, const uint8_t *mask, const int64_t *indptr, int32_t *ctrl, double *next, double *fuel,
-                   double *pbatt, double *icell, int nthreads, bc_err *err)
+                   double *pbatt, double *icell, int nthreads, bc_cancel *cancel, bc_err *err)
 {
     if (ns < 0 || nu < 0) return bc_fail(err, BC_EVALUE, "grid: negative size");
     bc_ps_model mf = *m;
     mf.feas = feas;
-    grid_ctx c = { &mf, states, controls, nu, 0, feas, (uint8_t *)mask, NULL, indptr, ctrl, next, fuel, pbatt, icell };
+    grid_ctx c = { &mf, states, controls, nu, 0, feas, (uint8_t *)mask, NULL, indptr, ctrl, next, fuel, pbatt, icell,
+                   cancel };
     int st = bc_parallel_for(nthreads, ns, 64, csr_range, &c);
+    if (st == BC_EINTR) return bc_fail(err, st, "grid_csr: interrupted");
     if (st == BC_EINTERNAL) return bc_fail(err, st, "grid_csr: indptr does not match the mask");
     return st;
 }

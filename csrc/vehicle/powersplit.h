@@ -11,6 +11,7 @@
 
 #include <stdint.h>
 
+#include "core/cancel.h"
 #include "core/status.h"
 #include "core/table.h"
 #include "vehicle/pack.h"
@@ -135,16 +136,17 @@ int bc_ps_pairs(const bc_ps_model *m, int64_t n, const double *states, const dou
 
 /*
  * Product grid: every state (ns, 4) with every control (nu, 2).  Writes mask (ns*nu, 1 = admissible,
- * i.e. flags & reject == 0 and, if feas != NULL, the table says feasible) and counts (ns).
+ * i.e. flags & reject == 0 and, if feas != NULL, the table says feasible) and counts (ns).  Both passes
+ * poll cancel (core/cancel.h; NULL: never) every 256 states and stop with BC_EINTR.
  */
 int bc_ps_grid_mask(const bc_ps_model *m, int64_t ns, const double *states, int64_t nu, const double *controls,
                     uint32_t reject, const bc_ps_feas *feas, uint8_t *mask, int64_t *counts, int nthreads,
-                    bc_err *err);
+                    bc_cancel *cancel, bc_err *err);
 
 /* Second pass: fill CSR rows (indptr from the counts) for the admissible pairs of `mask`
  * (give the same feas as the first pass: with a table, the regenerative limit comes from it). */
 int bc_ps_grid_csr(const bc_ps_model *m, int64_t ns, const double *states, int64_t nu, const double *controls,
                    const bc_ps_feas *feas, const uint8_t *mask, const int64_t *indptr, int32_t *ctrl, double *next, double *fuel,
-                   double *pbatt, double *icell, int nthreads, bc_err *err);
+                   double *pbatt, double *icell, int nthreads, bc_cancel *cancel, bc_err *err);
 
 #endif /* BC_POWERSPLIT_H */

@@ -32,6 +32,12 @@ typedef struct {
     int n;
 } pool;
 
+static int poll_stop(void *ctx)
+{
+    (void)ctx;
+    return 1;
+}
+
 static void *pool_alloc(pool *pl, size_t bytes)
 {
     void *x = calloc(1, bytes > 0 ? bytes : 1);
@@ -284,7 +290,7 @@ static void check_against_brute(check_rng *r, int n, const int64_t *shape, int d
             for (int64_t j = 0; j < i; ++j) terminal[i * c.stride[0] + j] = terminal[j * c.stride[0] + i];
     bc_err err;
     bc_err_clear(&err);
-    CHECK_EQ_INT(bc_ddp_backward(&c.pb, K, step_table, NULL, terminal, v0, pol, 1, &err), BC_OK);
+    CHECK_EQ_INT(bc_ddp_backward(&c.pb, K, step_table, NULL, terminal, v0, pol, 1, NULL, &err), BC_OK);
     brute_backward(&c, K, step_table, NULL, terminal, vb, polb, gap);
     int64_t nties = 0, nnone = 0;
     for (int64_t s = 0; s < S; ++s) {
@@ -303,15 +309,23 @@ static void check_against_brute(check_rng *r, int n, const int64_t *shape, int d
         }
     if (dyadic) total_ties += nties;   /* exact ties for the best, where the tie rule decides */
     total_none += nnone;
+    /* a cancel that stops before the first step: BC_EINTR, value0 = V_K = terminal, t_reached = K */
+    bc_cancel stop;
+    bc_cancel_init(&stop, poll_stop, NULL);
+    stop.next = 0.0;
+    CHECK_EQ_INT(bc_ddp_backward(&c.pb, K, step_table, NULL, terminal, v2, pol2, 1, &stop, &err), BC_EINTR);
+    CHECK_EQ_DBL(err.t_reached, (double)K);
+    CHECK(memcmp(v2, terminal, (size_t)S * sizeof *v2) == 0);
+    bc_err_clear(&err);
     /* threads: the same numbers */
-    CHECK_EQ_INT(bc_ddp_backward(&c.pb, K, step_table, NULL, terminal, v2, pol2, 2, &err), BC_OK);
+    CHECK_EQ_INT(bc_ddp_backward(&c.pb, K, step_table, NULL, terminal, v2, pol2, 2, NULL, &err), BC_OK);
     CHECK(memcmp(v0, v2, (size_t)S * sizeof *v0) == 0);
     CHECK(memcmp(pol, pol2, (size_t)(K * S)) == 0);
     /* a forced schedule: only that configuration where forced >= 0, an upper bound of the optimum */
     int32_t forced[6];
     for (int64_t k = 0; k < K; ++k) forced[k] = k % 3 == 1 ? -1 : (int32_t)check_rng_int(r, 1 << n);
     forced[0] = 0;
-    CHECK_EQ_INT(bc_ddp_backward(&c.pb, K, step_table, forced, terminal, vf, pol2, 1, &err), BC_OK);
+    CHECK_EQ_INT(bc_ddp_backward(&c.pb, K, step_table, forced, terminal, vf, pol2, 1, NULL, &err), BC_OK);
     brute_backward(&c, K, step_table, forced, terminal, vb, polb, NULL);
     for (int64_t s = 0; s < S; ++s) {
         if (dyadic) CHECK_EQ_DBL(vf[s], vb[s]);
@@ -360,7 +374,7 @@ static void check_by_hand(void)
     uint8_t pol[2];
     bc_err err;
     bc_err_clear(&err);
-    CHECK_EQ_INT(bc_ddp_backward(&pb, 1, step_table, NULL, terminal, v0, pol, 1, &err), BC_OK);
+    CHECK_EQ_INT(bc_ddp_backward(&pb, 1, step_table, NULL, terminal, v0, pol, 1, NULL, &err), BC_OK);
     /* node 0: rest 0.5 + 3 = 3.5; on: 0.75 + 8 * 0.5^2 + V(node 1) = 0.75 + 2 + 1 = 3.75: rest */
     CHECK_EQ_DBL(v0[0], 3.5);
     CHECK_EQ_INT(pol[0], 0);
@@ -369,19 +383,19 @@ static void check_by_hand(void)
     CHECK_EQ_INT(pol[1], 0);
     /* an infinite terminal value at node 0 with weight 0 (on from node 0 lands on node 1 exactly) */
     terminal[0] = INFINITY;
-    CHECK_EQ_INT(bc_ddp_backward(&pb, 1, step_table, NULL, terminal, v0, pol, 1, &err), BC_OK);
+    CHECK_EQ_INT(bc_ddp_backward(&pb, 1, step_table, NULL, terminal, v0, pol, 1, NULL, &err), BC_OK);
     CHECK_EQ_DBL(v0[0], 3.75);
     CHECK_EQ_INT(pol[0], 1);
     /* everything infeasible at node 0 now: +inf and no configuration */
     terminal[1] = INFINITY;
-    CHECK_EQ_INT(bc_ddp_backward(&pb, 1, step_table, NULL, terminal, v0, pol, 1, &err), BC_OK);
+    CHECK_EQ_INT(bc_ddp_backward(&pb, 1, step_table, NULL, terminal, v0, pol, 1, NULL, &err), BC_OK);
     CHECK(v0[0] == INFINITY && pol[0] == BC_DDP_NONE);
     CHECK(v0[1] == INFINITY && pol[1] == BC_DDP_NONE);
     /* forced "on" at node 1 (infeasible there) */
     terminal[0] = 3.0;
     terminal[1] = 1.0;
     const int32_t forced[1] = { 1 };
-    CHECK_EQ_INT(bc_ddp_backward(&pb, 1, step_table, forced, terminal, v0, pol, 1, &err), BC_OK);
+    CHECK_EQ_INT(bc_ddp_backward(&pb, 1, step_table, forced, terminal, v0, pol, 1, NULL, &err), BC_OK);
     CHECK_EQ_DBL(v0[0], 3.75);
     CHECK_EQ_INT(pol[0], 1);
     CHECK(v0[1] == INFINITY && pol[1] == BC_DDP_NONE);
@@ -397,7 +411,7 @@ static void check_bad_input(check_rng *r)
     uint8_t pol[3 * 12];
     int32_t steps[3] = { 0, 1, 0 };
     bc_err err;
-#define RUN(forced_) (bc_err_clear(&err), bc_ddp_backward(&c.pb, 3, steps, (forced_), terminal, v0, pol, 1, &err))
+#define RUN(forced_) (bc_err_clear(&err), bc_ddp_backward(&c.pb, 3, steps, (forced_), terminal, v0, pol, 1, NULL, &err))
     CHECK_EQ_INT(S, 12);
     CHECK_EQ_INT(RUN(NULL), BC_OK);
     c.pb.ncell = 0;
@@ -406,7 +420,7 @@ static void check_bad_input(check_rng *r)
     CHECK_EQ_INT(RUN(NULL), BC_EVALUE);
     c.pb.ncell = 2;
     bc_err_clear(&err);
-    CHECK_EQ_INT(bc_ddp_backward(&c.pb, 0, steps, NULL, terminal, v0, pol, 1, &err), BC_EVALUE);
+    CHECK_EQ_INT(bc_ddp_backward(&c.pb, 0, steps, NULL, terminal, v0, pol, 1, NULL, &err), BC_EVALUE);
     c.pb.shape[1] = 1;
     CHECK_EQ_INT(RUN(NULL), BC_EVALUE);
     c.pb.shape[1] = 4;

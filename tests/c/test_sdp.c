@@ -242,10 +242,10 @@ static void check_bad_input(check_rng *r)
     int iters;
     double resid;
     bc_err_clear(&err);
-    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 10, 1e-12, &iters, &resid, 1, &err), BC_EVALUE);
+    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 10, 1e-12, &iters, &resid, 1, NULL, &err), BC_EVALUE);
     c.base[3] = kb;
     bc_err_clear(&err);
-    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 10, 1e-12, &iters, &resid, 1, &err), BC_OK);
+    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 10, 1e-12, &iters, &resid, 1, NULL, &err), BC_OK);
     /* a weight outside [0, 1]: only the full check looks */
     const double kt = c.t[3 * 4 + 2];
     c.t[3 * 4 + 2] = 1.5;

@@ -21,6 +21,12 @@
 /* ---- evaluate ------------------------------------------------------------------------------ */
 
 /* Two states (0,0,0,a) for a = 0, 1 with one pair each back to the node (0,0,0); the rest empty. */
+static int poll_stop(void *ctx)
+{
+    (void)ctx;
+    return 1;
+}
+
 static void check_two_state_chain(void)
 {
     sdp_case c;
@@ -53,22 +59,31 @@ static void check_two_state_chain(void)
     int iters = 0;
     double resid = 0.0;
     /* one sweep from 0: J = g (and the penalty on the empty states) */
-    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 1, 0.0, &iters, &resid, 1, &err), BC_OK);
+    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 1, 0.0, &iters, &resid, 1, NULL, &err), BC_OK);
     CHECK_EQ_INT(iters, 1);
     CHECK_EQ_DBL(J[0], 1.0);
     CHECK_EQ_DBL(J[1], 2.0);
     for (int64_t s = 2; s < NSTATE; ++s) CHECK_EQ_DBL(J[s], 1000.0);
     /* a second sweep: J0 = 1 + 0.5 + 0.5, J1 = 2 + 0.125 + 1 */
-    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 1, 0.0, &iters, &resid, 1, &err), BC_OK);
+    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 1, 0.0, &iters, &resid, 1, NULL, &err), BC_OK);
     CHECK_EQ_DBL(J[0], 2.0);
     CHECK_EQ_DBL(J[1], 3.125);
+    /* a cancel whose poll says stop: BC_EINTR before the first sweep, J the last iterate (untouched) */
+    bc_cancel stop;
+    bc_cancel_init(&stop, poll_stop, NULL);
+    stop.next = 0.0;
+    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 100, 0.0, &iters, &resid, 1, &stop, &err), BC_EINTR);
+    CHECK_EQ_INT(iters, 0);
+    CHECK_EQ_DBL(J[0], 2.0);
+    CHECK_EQ_DBL(J[1], 3.125);
+    bc_err_clear(&err);
     /* to convergence: (I - P) J = g, J = (32/7, 36/7).  The stopping rule is relative to
      * max |J| over all states (here the penalty 1000), and the sweep contracts by rho = 3/4 (the
      * largest row sum of P), so the error is at most rho / (1 - rho) * resid * 1000. */
     for (int run = 0; run < 3; ++run) {
         const double tol = run == 2 ? 0.0 : 1e-15;   /* 0: sweep to the floating-point fixed point */
         memset(J, 0, sizeof J);
-        CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, run == 2 ? 400 : 100000, tol, &iters, &resid, 1 + run % 2, &err),
+        CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, run == 2 ? 400 : 100000, tol, &iters, &resid, 1 + run % 2, NULL, &err),
                      BC_OK);
         CHECK(iters > 10);
         if (run < 2) CHECK(resid <= tol && iters < 100000);
@@ -87,16 +102,16 @@ static void check_two_state_chain(void)
     /* a non-finite stage cost on the policy's pair: BC_ESOLVER */
     c.g[1] = INFINITY;
     bc_err_clear(&err);
-    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 10, 1e-12, &iters, &resid, 1, &err), BC_ESOLVER);
+    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 10, 1e-12, &iters, &resid, 1, NULL, &err), BC_ESOLVER);
     c.g[1] = 2.0;
     /* a policy pair outside its row */
     pos[1] = 0;
     bc_err_clear(&err);
-    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 10, 1e-12, &iters, &resid, 1, &err), BC_EVALUE);
+    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 10, 1e-12, &iters, &resid, 1, NULL, &err), BC_EVALUE);
     pos[1] = 1;
     pos[5] = 0;   /* a pair for an empty state */
     bc_err_clear(&err);
-    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 10, 1e-12, &iters, &resid, 1, &err), BC_EVALUE);
+    CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 10, 1e-12, &iters, &resid, 1, NULL, &err), BC_EVALUE);
 }
 
 static void check_evaluate_and_iterate(check_rng *r, int use_fill)
@@ -123,7 +138,7 @@ static void check_evaluate_and_iterate(check_rng *r, int use_fill)
     exact_policy_value(&c, pos, Jx);
     for (int nt = 1; nt <= 2; ++nt) {
         memcpy(J, Jnew, sizeof J);
-        CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 100000, 1e-15, &iters, &resid, nt, &err), BC_OK);
+        CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 100000, 1e-15, &iters, &resid, nt, NULL, &err), BC_OK);
         CHECK(resid <= 1e-15 && iters < 100000);
         for (int64_t s = 0; s < NSTATE; ++s) CHECK_CLOSE(J[s], Jx[s], 1e-11 * (1.0 + fabs(Jx[s])));
     }
@@ -135,7 +150,7 @@ static void check_evaluate_and_iterate(check_rng *r, int use_fill)
         stable = memcmp(ctrl, ctrl_prev, sizeof ctrl) == 0;
         memcpy(ctrl_prev, ctrl, sizeof ctrl);
         memcpy(J, Jnew, sizeof J);
-        CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 100000, 1e-15, &iters, &resid, 1, &err), BC_OK);
+        CHECK_EQ_INT(bc_sdp_evaluate(&c.pb, c.g, pos, J, 100000, 1e-15, &iters, &resid, 1, NULL, &err), BC_OK);
     }
     CHECK(stable);
     CHECK_EQ_INT(bc_sdp_improve(&c.pb, c.g, J, Jnew, pos, ctrl, 1, &err), BC_OK);

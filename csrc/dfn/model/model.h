@@ -62,6 +62,9 @@ extern const char *const bc_dfn_mode_names[BC_DFN_NMODE];
 #define BC_RGAS 8.314462618
 
 #define BC_DFN_MAXR 200
+/* At most this many finite volumes per region (x direction): with BC_DFN_MAXR shells the state is then
+ * under 10^6 unknowns. */
+#define BC_DFN_MAXX 2000
 
 /*
  * The mesh and everything precomputed from it.  Node-major layout, left to right in x:
@@ -73,6 +76,7 @@ extern const char *const bc_dfn_mode_names[BC_DFN_NMODE];
 typedef struct bc_dfn_model {
     bc_dfn_params p;
     int nn, ns, np, nr_n, nr_p;
+    double v_window[2];     /* the cell's voltage window [V] (set by the glue; voltage holds must lie in it) */
     int nx;                 /* nn + ns + np */
     int64_t n;              /* state size */
     int bn, bp;             /* anode and cathode block sizes */

@@ -119,6 +119,8 @@ int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, i
 {
     memset(m, 0, sizeof *m);
     if (nn < 1 || ns < 1 || np < 1) return bc_fail(err, BC_EVALUE, "mesh: need at least one cell per region");
+    if (nn > BC_DFN_MAXX || ns > BC_DFN_MAXX || np > BC_DFN_MAXX)
+        return bc_fail(err, BC_EVALUE, "mesh: at most %d cells per region", BC_DFN_MAXX);
     if (nr_n < 1 || nr_p < 1 || nr_n > BC_DFN_MAXR || nr_p > BC_DFN_MAXR)
         return bc_fail(err, BC_EVALUE, "mesh: shells per particle must be in [1, %d]", BC_DFN_MAXR);
     const double pos[] = { p->L_n, p->L_s, p->L_p, p->R_n, p->R_p, p->cmax_n, p->cmax_p, p->D1_n, p->D1_p,

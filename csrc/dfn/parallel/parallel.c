@@ -62,6 +62,7 @@ struct bc_dfn_parallel {
     int any_closed;
     int need_ic;
     double limits[BC_PAR_NLIM];
+    bc_cancel *cancel;      /* polled between segments (NULL: never cancelled) */
 };
 
 static inline int64_t pack_i_V(const bc_dfn_parallel *s) { return s->ntot - 1; }
@@ -270,6 +271,7 @@ fail:
     return err->status;
 }
 
+void bc_dfn_parallel_set_cancel(bc_dfn_parallel *s, bc_cancel *c) { s->cancel = c; }
 int bc_dfn_parallel_ncell(const bc_dfn_parallel *s) { return s->ncell; }
 int64_t bc_dfn_parallel_size(const bc_dfn_parallel *s) { return s->ntot; }
 const bc_dfn_model *bc_dfn_parallel_model(const bc_dfn_parallel *s) { return &s->m; }
@@ -363,6 +365,11 @@ int bc_dfn_parallel_run(bc_dfn_parallel *s, int64_t nseg, const double *seg_t, c
     for (int64_t k = 0; k < nseg; ++k) {
         double tend = seg_t[k + 1];
         const int *sw = seg_sw + k * N;
+        if (bc_cancelled(s->cancel)) {
+            bc_fail(err, BC_EINTR, "interrupted at t = %g s (segment %lld of %lld)", s->t, (long long)k, (long long)nseg);
+            err->t_reached = s->t;
+            goto done;
+        }
         int changed = s->need_ic || seg_I[k] != s->i0, any = 0;
         for (int j = 0; j < N; ++j) {
             int c = sw[j] != 0;

@@ -48,6 +48,8 @@ int bc_dfn_parallel_new(const bc_dfn_model *m, int ncell, double rtol, double at
                         bc_dfn_parallel **out, bc_err *err);
 void bc_dfn_parallel_free(bc_dfn_parallel *s);
 
+/* Runs poll c between segments and stop with BC_EINTR (rows so far kept); NULL turns it off. */
+void bc_dfn_parallel_set_cancel(bc_dfn_parallel *s, bc_cancel *c);
 int bc_dfn_parallel_ncell(const bc_dfn_parallel *s);
 /* Length of the pack state: ncell * model->n + 1 (the shared voltage V last). */
 int64_t bc_dfn_parallel_size(const bc_dfn_parallel *s);

@@ -37,6 +37,7 @@ struct bc_dfn_sim {
     int integrator, fallback;
     bc_dfn_backend *bdf, *ida;
     long fallbacks;
+    bc_cancel *cancel;       /* polled between segments (NULL: never cancelled) */
 };
 
 void bc_dfn_stats_add(bc_dfn_stats *acc, const bc_dfn_stats *add)
@@ -191,6 +192,7 @@ fail:
 }
 
 const bc_dfn_model *bc_dfn_sim_model(const bc_dfn_sim *s) { return &s->pb.m; }
+void bc_dfn_sim_set_cancel(bc_dfn_sim *s, bc_cancel *c) { s->cancel = c; }
 double bc_dfn_sim_time(const bc_dfn_sim *s) { return s->t; }
 double bc_dfn_sim_mean_delta(const bc_dfn_sim *s) { return bc_dfn_mean_delta(&s->pb.m, s->y); }
 
@@ -231,6 +233,11 @@ static int run_on(bc_dfn_sim *s, bc_dfn_backend *be, int64_t nseg, const double 
     s->t = seg_t[0];
     for (int64_t k = 0; k < nseg; ++k) {
         const double tend = seg_t[k + 1];
+        if (bc_cancelled(s->cancel)) {
+            bc_fail(err, BC_EINTR, "interrupted at t = %g s (segment %lld of %lld)", s->t, (long long)k, (long long)nseg);
+            err->t_reached = s->t;
+            return BC_EINTR;
+        }
         if (s->need_ic || seg_mode[k] != s->pb.mode || seg_val[k] != s->pb.value) {
             s->pb.mode = seg_mode[k];
             s->pb.value = seg_val[k];

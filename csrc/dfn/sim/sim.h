@@ -15,6 +15,7 @@
 
 #include <stdint.h>
 
+#include "core/cancel.h"
 #include "core/status.h"
 #include "dfn/model/model.h"
 
@@ -101,6 +102,8 @@ int bc_dfn_sim_new(const bc_dfn_model *m, const bc_dfn_sim_opts *o, bc_dfn_sim *
 void bc_dfn_sim_free(bc_dfn_sim *s);
 
 const bc_dfn_model *bc_dfn_sim_model(const bc_dfn_sim *s);
+/* Runs poll c between segments and stop with BC_EINTR (rows so far kept); NULL turns it off. */
+void bc_dfn_sim_set_cancel(bc_dfn_sim *s, bc_cancel *c);
 double bc_dfn_sim_time(const bc_dfn_sim *s);
 /* Spatially averaged film thickness of the current state [m]. */
 double bc_dfn_sim_mean_delta(const bc_dfn_sim *s);
