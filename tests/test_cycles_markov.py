@@ -231,9 +231,21 @@ def test_figures(fitted, library, tmp_path):
             plots.plot_trip_length(fitted, library.distance_m),
             plots.plot_cycle(library[0]),
             plots.plot_power_distributions([("UDDS", "udds"), ("US06", "us06"), ("chain", library.cycles[:100])])]
+    import matplotlib.image as mpimg
+
     for i, f in enumerate(figs):
+        w, h = f.get_size_inches()
         f.savefig(tmp_path / f"fig{i}.png", dpi=50)
-        assert (tmp_path / f"fig{i}.png").stat().st_size > 1000
+        img = mpimg.imread(tmp_path / f"fig{i}.png")
+        # the image is the figure at its size, and something is drawn on it (not a blank canvas)
+        assert img.shape[:2] == (round(h * 50), round(w * 50))
+        assert img[..., :3].std() > 0.05
+        # every axes says what it shows (a colour bar: its one axis)
+        for ax in f.axes:
+            if ax.get_label() == "<colorbar>":
+                assert ax.get_xlabel() or ax.get_ylabel(), i
+            elif ax.get_visible() and ax.has_data():
+                assert ax.get_xlabel() and ax.get_ylabel(), (i, ax.get_title())
 
 
 def test_save_and_load_roundtrip(fitted, tmp_path):

@@ -214,12 +214,21 @@ def test_power_after_a_low_voltage_hold_lands_on_the_cells_root(soc0, hold_V, po
 def test_a_current_step_on_a_rested_full_cell_is_made_consistent_without_continuation(c_rate):
     """The kinetic rows are Butler-Volmer solved for the overpotential (residual.c): Newton from the
     rested state reaches the loaded one directly.  In the sinh form its first iterate overshot the
-    overpotential (sinh(27) for 1C), and the input had to be ramped in 8 sub-steps: 39 (1C) and 60
-    (3C) iterations with 11-13 matrices, against 11-13 iterations and 3 matrices here."""
+    overpotential (sinh(27) for 1C), and the input had to be ramped in 8 sub-steps (39 and 60 Newton
+    iterations at 1C and 3C, 11-13 iterations here; the counts are printed, not asserted: they follow
+    tuning).  The loaded state is the physical one: the voltage after 0.1 ms equals SUNDIALS IDA's,
+    whose IDACalcIC finds the consistent state by its own line search, and the instantaneous drop
+    below the OCV is that of the kinetics and electrolyte alone, growing with the current."""
     mesh = dict(n_neg=20, n_sep=20, n_pos=20, n_r_neg=20, n_r_pos=20)
-    sim = DFN(sei=SEI_RAMADASS2004, rtol=1e-4, **mesh).simulator(1.0)
-    before = sim.stats()
-    r = sim.step(1e-4, current_A=2.3 * c_rate)
-    st = {k: sim.stats()[k] - before[k] for k in before}
-    assert r.limit is None and r.voltage_V < sim.model.ocv(1.0) - 0.05
-    assert st["newton_iters"] <= 16 and st["jacobian_evals"] <= 4
+    volts = {}
+    for integrator in ("bdf", "ida"):
+        sim = DFN(sei=SEI_RAMADASS2004, rtol=1e-6, integrator=integrator, **mesh).simulator(1.0)
+        before = sim.stats()
+        r = sim.step(1e-4, current_A=2.3 * c_rate)
+        st = {k: sim.stats()[k] - before[k] for k in before}
+        print(f"{integrator}, {c_rate:g}C: {st['newton_iters']} Newton iterations, {st['jacobian_evals']} matrices")
+        assert r.limit is None
+        volts[integrator] = r.voltage_V
+    assert volts["bdf"] == pytest.approx(volts["ida"], abs=1e-5)
+    drop = sim.model.ocv(1.0) - volts["bdf"]
+    assert 0.05 < drop < 0.5 * c_rate

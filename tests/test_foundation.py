@@ -35,8 +35,19 @@ def test_tighter_tolerance_is_more_accurate():
     assert errs[0] > errs[1] > errs[2]
 
 
-def test_sundials_version_is_supported():
-    assert ida_check.sundials_major() in (6, 7)
+def test_sundials_version_is_the_one_the_build_found():
+    """The compiled-in major equals the SUNDIALS_VERSION of the headers setup.py discovers now (a build
+    against one SUNDIALS run with another's headers would differ)."""
+    import importlib.util
+    from pathlib import Path
+
+    setup_py = Path(__file__).resolve().parents[1] / "setup.py"
+    if not setup_py.exists():
+        pytest.skip("not a source checkout")
+    spec = importlib.util.spec_from_file_location("battctl_setup_probe", setup_py)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)  # defines functions only: setup() runs under __main__
+    assert ida_check.sundials_major() == mod.find_sundials()["major"]
 
 
 def test_solver_failure_keeps_the_partial_result():
@@ -103,5 +114,14 @@ def test_bench_runner_lists_and_times_a_case(capsys):
     assert "interp4d" in discover()
 
 
-def test_version():
-    assert battctl.__version__
+def test_version_is_the_package_metadata():
+    """__version__ is what pip installed (the distribution metadata) and what pyproject.toml says."""
+    import importlib.metadata
+    from pathlib import Path
+
+    tomllib = pytest.importorskip("tomllib")
+
+    assert battctl.__version__ == importlib.metadata.version("battctl")
+    pyproject = Path(__file__).resolve().parents[1] / "pyproject.toml"
+    if pyproject.exists():
+        assert battctl.__version__ == tomllib.loads(pyproject.read_text())["project"]["version"]

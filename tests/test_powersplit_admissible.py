@@ -33,6 +33,8 @@ def _check_against_twin(pt, A, sa, ca, reject, feas):
     r = pt.transition_numpy(X[s_idx], U[A.controls], feasibility=feas)
     np.testing.assert_allclose(A.next_state, r.next_state, rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(A.fuel_g_s, r.fuel_g_s, rtol=1e-10, atol=1e-12)
+    # the share of the control space removed is the brute-force twin's, exactly
+    assert A.removed_fraction == pytest.approx(1.0 - ref.mean(), abs=1e-15)
     np.testing.assert_allclose(A.battery_power_W, r.battery_power_W, rtol=1e-10, atol=1e-6)
     np.testing.assert_allclose(A.cell_current_A, r.cell_current_A, rtol=1e-10, atol=1e-9)
 
@@ -41,7 +43,6 @@ def test_csr_matches_brute_force_ecm(pt, small):
     sa, ca = small
     A = build_admissible(pt, sa, ca)
     assert A.indptr.dtype == np.int64 and A.controls.dtype == np.int32 and A.next_state.shape == (A.controls.size, 3)
-    assert 0.3 < A.removed_fraction < 0.99
     _check_against_twin(pt, A, sa, ca, C.ECM_MASK, None)
 
 
@@ -131,6 +132,12 @@ def test_thesis_size_grid(pt):
     """20^4 states x 20^2 controls, as in thesis Fig. 3.13 (thesis: 86 % removed)."""
     A = build_admissible(pt, feasibility=BatteryFeasibility.from_pack(pt.pack))
     assert A.n_states == 160_000 and A.n_controls == 400
-    print(f"removed fraction of the control space: {100 * A.removed_fraction:.1f} %")
-    assert 0.5 < A.removed_fraction < 0.99
+    print(f"removed fraction of the control space: {100 * A.removed_fraction:.1f} % (thesis Fig. 3.13: 86 %)")
+    # the C passes against the brute-force twin on 2,000 random states of the full grid
+    X = flatten_grid([A.state_axes[k] for k in AXES])
+    U = flatten_grid(list(A.control_axes.values()))
+    pick = np.random.default_rng(13).choice(len(X), 2000, replace=False)
+    F = BatteryFeasibility.from_pack(pt.pack)
+    ref = grid_admissible(pt, X[pick], U, C.TABLE_MASK, F)
+    np.testing.assert_array_equal(A.counts[pick], ref.sum(axis=1))
     assert (A.counts > 0).mean() > 0.5

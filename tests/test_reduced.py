@@ -158,8 +158,14 @@ def test_admissible_pipeline_runs_with_the_dfn_table(feas):
                                                                                    F.power_grid_W))
     print(f"control space removed: DFN table {100 * A.removed_fraction:.1f} %, "
           f"interim ECM table {100 * interim.removed_fraction:.1f} %")
-    assert 0.3 < A.removed_fraction < 0.99
+    from battctl.slow.powersplit import grid_admissible
+    from battctl.vehicle import constraints as C
     from battctl.vehicle.admissible import AXES, flatten_grid
+
+    # the pairs the DFN table admits are the brute-force twin's with that table, state by state
+    ref = grid_admissible(pt, flatten_grid([sa[k] for k in AXES]), flatten_grid(list(ca.values())), C.TABLE_MASK, F)
+    np.testing.assert_array_equal(A.counts, ref.sum(axis=1))
+    assert A.removed_fraction == pytest.approx(1.0 - ref.mean(), abs=1e-15)
 
     cell_p = A.battery_power_W / pt.pack.n_cells
     soc_of_state = flatten_grid([sa[k] for k in AXES])[:, AXES.index("soc")]
