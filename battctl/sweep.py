@@ -7,6 +7,11 @@ and kernel threads do not oversubscribe the cores), serially, on any
 written to the checkpoint folder at once, so an interrupted sweep resumes where it stopped and
 never loses finished work; a point that raises is recorded (NaN values plus its error message in
 ``ds.attrs["failures"]``) unless ``on_error="raise"``.
+
+Faults.  On the default process pool a worker that dies (killed, out of memory, a crash in C) breaks
+the pool: the sweep starts a new one and runs the unfinished points again; a point that was running
+each time the pool broke, ``max_retries + 1`` times, is recorded as failed.  With ``timeout_s`` a point running longer is recorded
+as timed out and its worker killed (the other running points start again on the new pool).
 """
 from __future__ import annotations
 
@@ -36,13 +41,90 @@ def _call(fn: Callable, point: dict) -> dict:
     return {k: np.asarray(v, dtype=float) for k, v in out.items()}
 
 
+def _kill_pool(ex: cf.ProcessPoolExecutor) -> None:
+    """Stop a pool at once, killing its workers (a running point cannot be cancelled otherwise)."""
+    import signal
+
+    for p in list(getattr(ex, "_processes", {}).values()):
+        try:
+            os.kill(p.pid, signal.SIGKILL)
+        except (ProcessLookupError, OSError):
+            pass
+    ex.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_pool(fn, todo, point_of, finish, bar, max_workers, timeout_s, max_retries) -> None:
+    """The points on a process pool that survives its workers: a broken pool is replaced and the
+    unfinished points run again; a point that was running when the pool broke more than max_retries
+    times is recorded as failed; a point over timeout_s is recorded as timed out and the pool replaced."""
+    import time
+    from concurrent.futures.process import BrokenProcessPool
+
+    pending = list(todo)
+    deaths: dict = {}
+    while pending:
+        ex = cf.ProcessPoolExecutor(max_workers=max_workers, initializer=_init_worker)
+        futs = {ex.submit(_call, fn, point_of(idx)): idx for idx in pending}
+        started: dict = {}
+        broken = timed_out = False
+        try:
+            not_done = set(futs)
+            while not_done:
+                done, not_done = cf.wait(not_done, timeout=0.05, return_when=cf.FIRST_COMPLETED)
+                now = time.monotonic()
+                for fut in not_done:
+                    if fut.running():
+                        started.setdefault(fut, now)
+                for fut in done:
+                    idx = futs[fut]
+                    try:
+                        res = fut.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        continue
+                    except Exception as exc:  # recorded per point, as documented
+                        finish(idx, err=exc)
+                    else:
+                        finish(idx, res)
+                    pending.remove(idx)
+                    bar.update()
+                if broken:
+                    break
+                if timeout_s:
+                    late = [f for f, t in started.items() if f in not_done and now - t > timeout_s]
+                    if late:
+                        for fut in late:
+                            idx = futs[fut]
+                            finish(idx, err=TimeoutError(f"point ran over timeout_s = {timeout_s:g} s"))
+                            pending.remove(idx)
+                            bar.update()
+                        timed_out = True
+                        break
+        finally:
+            if broken or timed_out:
+                _kill_pool(ex)
+            else:
+                ex.shutdown(cancel_futures=True)
+        if broken:
+            # the points that were running when the pool broke (one of them killed its worker): a death each
+            for fut in started:
+                idx = futs[fut]
+                if idx in pending:
+                    deaths[idx] = deaths.get(idx, 0) + 1
+            for idx in [i for i in pending if deaths.get(i, 0) > max_retries]:
+                finish(idx, err=RuntimeError(f"its worker process died {deaths[idx]} times"))
+                pending.remove(idx)
+                bar.update()
+
+
 def _point_file(folder: Path, index: tuple) -> Path:
     return folder / ("p_" + "_".join(map(str, index)) + ".npz")
 
 
 def sweep(fn: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence], *,
           executor: Any = "process", max_workers: Optional[int] = None, checkpoint: Optional[os.PathLike] = None,
-          progress: bool = True, on_error: str = "record", attrs: Optional[Mapping[str, Any]] = None):
+          progress: bool = True, on_error: str = "record", attrs: Optional[Mapping[str, Any]] = None,
+          timeout_s: Optional[float] = None, max_retries: int = 2):
     """Evaluate ``fn`` over the product of ``grid`` and collect the results.
 
     Parameters
@@ -64,6 +146,11 @@ def sweep(fn: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence], *,
         What a failing point does.
     attrs : mapping, optional
         Attributes stored on the returned dataset.
+    timeout_s : float, optional
+        Per-point time limit [s] on the default process pool: a point running longer is recorded as
+        timed out (``TimeoutError`` in ``failures``) and its worker is killed.
+    max_retries : int
+        How many times a point whose worker died is run again before it is recorded as failed.
 
     Returns
     -------
@@ -76,6 +163,12 @@ def sweep(fn: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence], *,
 
     if on_error not in ("record", "raise"):
         raise ValueError(f"on_error: expected 'record' or 'raise', got {on_error!r}")
+    if timeout_s is not None and not (isinstance(timeout_s, (int, float)) and timeout_s > 0):
+        raise ValueError(f"timeout_s: expected a positive number of seconds or None, got {timeout_s!r}")
+    if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
+        raise ValueError(f"max_retries: expected an int >= 0, got {max_retries!r}")
+    if timeout_s is not None and executor != "process":
+        raise ValueError("timeout_s: only the default process pool can stop a point (executor='process')")
     if not isinstance(grid, Mapping) or not grid:
         raise ValueError("grid: expected a non-empty mapping of dimension names to value lists")
     names = list(grid)
@@ -151,20 +244,14 @@ def sweep(fn: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence], *,
             futs = {executor.submit(_call, fn, point_of(idx), pure=False): idx for idx in todo}
             drain(futs, as_completed(futs))
         else:
-            own = executor == "process"
-            if own:
-                ex = cf.ProcessPoolExecutor(max_workers=max_workers, initializer=_init_worker)
+            if executor == "process":
+                _run_pool(fn, todo, point_of, finish, bar, max_workers, timeout_s, max_retries)
             elif isinstance(executor, cf.Executor):
-                ex = executor
+                futs = {executor.submit(_call, fn, point_of(idx)): idx for idx in todo}
+                drain(futs, cf.as_completed(futs))
             else:
                 raise TypeError("executor: expected 'process', 'serial', a concurrent.futures.Executor or a "
                                 "distributed.Client")
-            try:
-                futs = {ex.submit(_call, fn, point_of(idx)): idx for idx in todo}
-                drain(futs, cf.as_completed(futs))
-            finally:
-                if own:
-                    ex.shutdown(cancel_futures=True)
     finally:
         bar.close()
 
