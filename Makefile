@@ -9,7 +9,7 @@ PIP    := $(PY) -m pip
 STAMP  := $(VENV)/.battctl-installed
 SOURCES := $(shell find csrc battctl -name '*.c' -o -name '*.h' -o -name '*.py' 2>/dev/null) setup.py pyproject.toml
 
-.PHONY: demo test test-c test-fast bench sundials install clean sanitize-test test-sundials7
+.PHONY: demo test test-c test-fast bench sundials install clean sanitize-test sanitize-fuzz fuzz test-sundials7
 
 demo: install
 	$(VENV)/bin/battctl demo
@@ -62,6 +62,22 @@ $(STAMP): $(PY) $(SOURCES) | sundials
 sanitize-test: $(PY) | sundials
 	BATTCTL_SANITIZE=1 $(PY) setup.py build_ext --inplace --force
 	ASAN_OPTIONS=detect_leaks=0 LD_PRELOAD="$$(gcc -print-file-name=libasan.so)" $(PY) -m pytest -m "not slow" -p no:cacheprovider $(PYTEST_ARGS); \
+	  status=$$?; $(PY) setup.py -q build_ext --inplace --force >/dev/null; exit $$status
+
+# The fuzz suite in full (tests/test_fuzz.py): every single-argument mutation of every battctl._core
+# function and FUZZ_EXAMPLES random double mutations each, every case in a child process.  `make test`
+# runs a fixed-seed slice of it.
+FUZZ_EXAMPLES ?= 2000
+fuzz: install
+	BATTCTL_FUZZ=full BATTCTL_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -p no:cacheprovider tests/test_fuzz.py tests/test_hardening.py $(PYTEST_ARGS)
+
+# The same under AddressSanitizer + UBSan (float-cast-overflow included); any report fails a case,
+# since the sanitizers abort the child process (a crash, reported with its input).
+sanitize-fuzz: $(PY) | sundials
+	BATTCTL_SANITIZE=1 $(PY) setup.py build_ext --inplace --force
+	ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+	  LD_PRELOAD="$$(gcc -print-file-name=libasan.so)" BATTCTL_FUZZ=full BATTCTL_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) \
+	  $(PY) -m pytest -p no:cacheprovider tests/test_fuzz.py $(PYTEST_ARGS); \
 	  status=$$?; $(PY) setup.py -q build_ext --inplace --force >/dev/null; exit $$status
 
 # Development: build a throw-away clone against SUNDIALS 7.x (Debian trixie's packages, unpacked

@@ -165,8 +165,10 @@ def extension() -> Extension:
     cflags = ["-std=c11", "-O3", "-Wall", "-Wextra", "-pthread", "-fno-strict-aliasing"]
     ldflags = ["-pthread"]
     if os.environ.get("BATTCTL_SANITIZE"):
-        cflags += ["-O1", "-g", "-fsanitize=address,undefined", "-fno-omit-frame-pointer"]
-        ldflags += ["-fsanitize=address,undefined"]
+        # float-cast-overflow is not part of "undefined": a NaN or 1e300 cast to int is caught only with it
+        san = "-fsanitize=address,undefined,float-cast-overflow"
+        cflags += ["-O1", "-g", san, "-fno-sanitize-recover=undefined,float-cast-overflow", "-fno-omit-frame-pointer"]
+        ldflags += [san]
     if sysconfig.get_platform().startswith("win"):
         cflags, ldflags = [], []
     return Extension(

@@ -75,12 +75,12 @@ def test_core_refuses_voltage_holds_outside_the_cell_window(sim, volts):
 
 def test_core_refuses_empty_windows(sim):
     cur = _core.DFN_MODES.index("current")
-    with pytest.raises(ValueError, match=r"voltage_max: the window is empty \(3.6 .. 2\)"):
+    with pytest.raises(ValueError, match=r"v_min/v_max.*: the window is empty \(voltage_min 3.6 .. voltage_max 2\)"):
         _core.dfn_step(sim._cap, 10.0, cur, 1.0, 3.6, 2.0, np.nan, np.nan)
-    with pytest.raises(ValueError, match="soc_max: the window is empty"):
+    with pytest.raises(ValueError, match=r"soc_min/soc_max: the window is empty \(soc_min 0.8 .. soc_max 0.2\)"):
         _core.dfn_step(sim._cap, 10.0, cur, 1.0, 2.0, 3.6, 0.8, 0.2)
     t = np.array([0.0, 10.0])
-    with pytest.raises(ValueError, match="voltage_max"):
+    with pytest.raises(ValueError, match="limits: the window is empty"):
         _core.dfn_run(sim._cap, t, np.array([cur], np.int32), np.array([1.0]), t, _limits(3.0, 3.0), False)
     with pytest.raises(ValueError, match="v_min, v_max"):
         _core.dfn_power_step(sim._cap, 1.0, 1.0, 8280.0, 3.6, 2.0)
@@ -187,20 +187,22 @@ def test_ctrl_c_stops_a_dfn_run_and_keeps_the_rows(default_sigint):
 
 
 def test_ctrl_c_stops_the_ddp_and_keeps_the_finished_steps(default_sigint):
+    """The recursion itself (tables built before the signal is armed, so it lands in the kernel)."""
     from battctl.bench.case_ddp import _setup
 
-    inp = _setup(steps=20_000)        # 501^2 states, about 80 s of recursion
-    solver = inp["solver"]
+    K = 20_000
+    inp = _setup(steps=K)        # 501^2 states, about 80 s of recursion
+    steps = np.zeros(K, dtype=np.int32)
     with pytest.raises(Interrupted) as e, _SigintAfter() as w:
-        solver.solve(inp["i0"])
+        _core.ddp_backward(inp["problem"], steps, None, inp["terminal"], 1)
     assert w.elapsed < 1.5
     k = int(e.value.t_reached)
     v_k, pol = e.value.partial
-    assert 0 < k < 20_000 and pol.shape[0] == 20_000 - k
-    # V_k is the value of the last k .. K-1 steps: a short solve of that tail gives it exactly
-    tail = solver.solve(inp["i0"][: 20_000 - k])
-    np.testing.assert_array_equal(tail.value0, v_k)
-    np.testing.assert_array_equal(tail.policy, pol)
+    assert 0 < k < K and pol.shape[0] == K - k
+    # V_k is the value of steps k .. K-1: the recursion over that tail alone gives it exactly
+    v_tail, pol_tail = _core.ddp_backward(inp["problem"], steps[k:], None, inp["terminal"], 1)
+    np.testing.assert_array_equal(v_tail, v_k)
+    np.testing.assert_array_equal(pol_tail, pol)
 
 
 def test_ctrl_c_stops_the_cycle_sampler(default_sigint):
@@ -254,3 +256,44 @@ def test_ctrl_c_stops_policy_evaluation_with_the_last_iterate(default_sigint):
     assert J.shape == J0.shape and np.all(np.isfinite(J))
     # an iterate past the first sweep: costs grow monotonically from J0 = T J (non-negative stage costs)
     assert np.all(J >= one - 1e-9 * np.abs(one)) and np.any(J > one)
+
+
+# ---------------------------------------------------------------- solver failure: consistent partials
+@pytest.mark.parametrize("kw, check", [
+    (dict(current_A=4.6), lambda p: p.current_A == 4.6),
+    (dict(voltage_V=3.0), lambda p: p.voltage_V == pytest.approx(3.0, abs=1e-9)),
+    (dict(power_W=10.0), lambda p: p.voltage_V * p.current_A == pytest.approx(10.0, rel=1e-6)),
+])
+def test_forced_step_budget_failure_keeps_a_consistent_partial(kw, check):
+    """max_steps = 3 per segment (and no IDA fallback) forces a SolverError a few ms into a 600-s step; the
+    partial is the state at t_reached under the requested input, not a value in between."""
+    from battctl import SolverError
+
+    model = DFN(options=DFNOptions(mesh=COARSE, max_steps=3, fallback="raise"))
+    with pytest.raises(SolverError, match="step") as e:
+        model.simulator(0.5).step(600.0, **kw)
+    p = e.value.partial
+    assert 0 < e.value.t_reached < 600.0 and p.t_s == e.value.t_reached
+    assert check(p)
+
+
+def test_forced_failure_in_simulate_keeps_every_finished_step():
+    from battctl import SolverError
+
+    ok = DFN(options=DFNOptions(mesh=COARSE))
+    tight = DFN(options=DFNOptions(mesh=COARSE, max_steps=3, fallback="raise"))
+    steps = [CC(2.3, duration_s=30.0), CC(4.6, duration_s=600.0)]
+    with pytest.raises(SolverError) as e:
+        simulate(tight, steps, soc0=0.5, initial=ok.simulator(0.5).snapshot())
+    p = e.value.partial
+    assert p.termination[-1] == "solver_error" and p.time_s[-1] == e.value.t_reached
+    assert set(np.unique(p.current_A)) <= {2.3, 4.6}          # applied currents only, nothing in between
+
+
+def test_snapshot_from_another_model_is_refused():
+    a = DFN(options=DFNOptions(mesh=COARSE)).simulator(0.5)
+    b = DFN(options=DFNOptions(mesh=Mesh(5, 4, 6, 6, 6))).simulator(0.5)
+    before = b.snapshot()
+    with pytest.raises(ValueError, match="snap.state"):
+        b.restore(a.snapshot())
+    assert b.t_s == before.t_s and np.array_equal(b.state, before.state)

@@ -134,7 +134,7 @@ def test_glue_rejects_out_of_range_cells_and_policies(d):
     problem = _core.sdp_problem(*args, solver.base, solver.t, solver.P, solver.p_off, 0.0, None)
     pos = solver.indptr[:-1].copy()
     pos[4] = solver.indptr[4 + 1]
-    with pytest.raises(ValueError, match="policy: pair .* is not admissible at state 4"):
+    with pytest.raises(ValueError, match="pos: pair .* is not admissible at state 4"):
         _core.sdp_evaluate(problem, d["stage_cost"], pos, np.zeros(108), 5, 0.0, 1)
     with pytest.raises(ValueError, match="J: 3 entries, expected 108"):
         _core.sdp_improve(problem, d["stage_cost"], np.zeros(3), 1)

@@ -26,7 +26,7 @@ typedef struct {
 static inline void bc_tab_cell(double x, double x0, double inv_dx, int64_t n, int64_t *i, double *t)
 {
     double u = (x - x0) * inv_dx;
-    if (u < 0.0) u = 0.0;
+    if (!(u >= 0.0)) u = 0.0;   /* NaN too: callers validate their inputs, the cast below must stay defined */
     if (u > (double)(n - 1)) u = (double)(n - 1);
     int64_t k = (int64_t)u;   /* u >= 0 after the clamp: truncation is floor (and needs no libm call) */
     if (k > n - 2) k = n - 2;

@@ -162,7 +162,7 @@ int bc_ddp_backward(const bc_ddp_problem *pb, int64_t nsteps, const int32_t *ste
 {
     const int n = pb->ncell;
     if (n < 1 || n > BC_DDP_MAXCELLS) return bc_fail(err, BC_EVALUE, "ncell = %d; 1 to %d cells are supported", n, BC_DDP_MAXCELLS);
-    if (nsteps < 1) return bc_fail(err, BC_EVALUE, "the horizon needs at least one step");
+    if (nsteps < 1) return bc_fail(err, BC_EVALUE, "step_table: the horizon needs at least one step");
     ddp_step st;
     memset(&st, 0, sizeof st);
     st.pb = pb;

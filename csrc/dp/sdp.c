@@ -422,7 +422,7 @@ int bc_sdp_evaluate(const bc_sdp_problem *pb, const double *g, const int64_t *po
     for (int64_t s = 0; s < S; ++s) {
         const int64_t k = pos[s];
         if (pb->indptr[s + 1] == pb->indptr[s] ? k != -1 : (k < pb->indptr[s] || k >= pb->indptr[s + 1] || k >= nnz))
-            return bc_fail(err, BC_EVALUE, "policy: pair %lld is not admissible at state %lld", (long long)k,
+            return bc_fail(err, BC_EVALUE, "pos: pair %lld is not admissible at state %lld", (long long)k,
                            (long long)s);
         if (k >= 0) ++nlive;   /* (its cell is checked when the pairs are listed) */
         else if (pb->fill_src != NULL && pb->fill_src[s] >= 0) ++nfill;

@@ -35,9 +35,9 @@ int bc_phev_ctrl_init(bc_phev_ctrl *c, const bc_ps_model *ps, const bc_ps_feas *
             return bc_fail(err, BC_EVALUE, "the problem's pair %lld has control id %d, outside the %lld controls",
                            (long long)k, pb->controls[k], (long long)nu);
     for (int64_t j = 0; j < 2 * nu; ++j)
-        if (!isfinite(u[j])) return bc_fail(err, BC_EVALUE, "control_values: not finite at control %lld", (long long)(j / 2));
+        if (!isfinite(u[j])) return bc_fail(err, BC_EVALUE, "controls: not finite at control %lld", (long long)(j / 2));
     for (int64_t s = 0; s < S; ++s)
-        if (!isfinite(J[s])) return bc_fail(err, BC_EVALUE, "cost_to_go: not finite at state %lld", (long long)s);
+        if (!isfinite(J[s])) return bc_fail(err, BC_EVALUE, "J: the cost-to-go is not finite at state %lld", (long long)s);
     c->model = *ps;
     if (feas != NULL) {
         c->feas = *feas;
@@ -367,7 +367,7 @@ int bc_phev_choose(const bc_phev_ctrl *c, bc_phev_work *w, const double *x, bc_p
     ch->source = BC_PHEV_S_BELLMAN;
     bc_ps_prepare(&c->model, x, &ch->sp, 1);
     if (ch->sp.bad)
-        return bc_fail(err, BC_EVALUE, "state: invalid (omega_e = %g rad/s, v = %g m/s, SOC = %g, a = %g m/s^2)",
+        return bc_fail(err, BC_EVALUE, "x: invalid state (omega_e = %g rad/s, v = %g m/s, SOC = %g, a = %g m/s^2)",
                        x[0], x[1], x[2], x[3]);
     int64_t i[4];
     double t[4];

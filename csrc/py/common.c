@@ -3,7 +3,10 @@
  */
 #include "py/common.h"
 
+#include <limits.h>
 #include <math.h>
+#include <stdlib.h>
+#include <string.h>
 
 /* The one table from a kernel status to a Python exception type. */
 static PyObject *bc_exception_type(PyObject *module, int status)
@@ -30,6 +33,134 @@ static int poll_signals(void *ctx)
 }
 
 void bc_cancel_arm(bc_cancel *c) { bc_cancel_init(c, poll_signals, NULL); }
+
+/* The name of parameter k (0-based) in a comma-separated list, into buf. */
+static void param_name(const char *names, int k, char *buf, size_t n)
+{
+    const char *p = names;
+    for (int i = 0; i < k && p != NULL; ++i) {
+        p = strchr(p, ',');
+        if (p != NULL) ++p;
+    }
+    buf[0] = '\0';
+    if (p == NULL) return;
+    while (*p == ' ') ++p;
+    size_t len = strcspn(p, ",");
+    if (len >= n) len = n - 1;
+    memcpy(buf, p, len);
+    buf[len] = '\0';
+}
+
+/* Index of the top-level format unit an argument tuple's item k feeds (0-based), walking fmt: "O&" and
+ * a parenthesised group are one unit, '|' is skipped.  Returns the unit's format character. */
+static char unit_char(const char *fmt, int k)
+{
+    int u = 0;
+    for (const char *p = fmt; *p; ++p) {
+        if (*p == '|' || *p == '&' || *p == '#' || *p == '!') continue;
+        if (*p == '(') {
+            int depth = 1;
+            while (depth > 0 && *++p) depth += (*p == '(') - (*p == ')');
+            if (u++ == k) return '(';
+            continue;
+        }
+        if (u++ == k) return *p;
+    }
+    return '\0';
+}
+
+/* 1 if message msg starts with one of the comma-separated names followed by ':' (a converter's own). */
+static int names_itself(const char *msg, const char *names)
+{
+    char name[64];
+    for (int k = 0;; ++k) {
+        param_name(names, k, name, sizeof name);
+        if (!name[0]) return 0;
+        const size_t n = strlen(name);
+        if (strncmp(msg, name, n) == 0 && msg[n] == ':') return 1;
+    }
+}
+
+/* The first item of args a plain 'd' or integer unit of fmt cannot take (-1 if none is found). */
+static int first_bad_item(PyObject *args, const char *fmt)
+{
+    if (!PyTuple_Check(args)) return -1;
+    for (Py_ssize_t i = 0; i < PyTuple_GET_SIZE(args); ++i) {
+        const char c = unit_char(fmt, (int)i);
+        PyObject *it = PyTuple_GET_ITEM(args, i);
+        int bad = 0;
+        if (c == 'p') {
+            bad = PyObject_IsTrue(it) < 0;
+            PyErr_Clear();
+        } else if (c == 'd' || c == 'f') {
+            const double v = PyFloat_AsDouble(it);
+            bad = v == -1.0 && PyErr_Occurred();
+            PyErr_Clear();
+        } else if (c != '\0' && strchr("bhilnIkKL", c) != NULL) {
+            if (!PyLong_Check(it) && !PyIndex_Check(it)) {
+                bad = 1;
+            } else {
+                PyObject *ix = PyNumber_Index(it);
+                int of = 0;
+                long long v = ix ? PyLong_AsLongLongAndOverflow(ix, &of) : 0;
+                bad = ix == NULL || of || (v == -1 && PyErr_Occurred()) ||
+                      (c == 'i' && (v > INT_MAX || v < INT_MIN)) || (c == 'I' && (v < 0 || v > (long long)UINT_MAX));
+                Py_XDECREF(ix);
+                PyErr_Clear();
+            }
+        }
+        if (bad) return (int)i;
+    }
+    return -1;
+}
+
+int bc_parse(PyObject *args, const char *fmt, const char *fname, const char *names, ...)
+{
+    char full[128];
+    snprintf(full, sizeof full, "%s:%s", fmt, fname);
+    va_list ap;
+    va_start(ap, names);
+    const int ok = PyArg_VaParse(args, full, ap);
+    va_end(ap);
+    if (ok) return 1;
+    if (!PyErr_ExceptionMatches(PyExc_TypeError) && !PyErr_ExceptionMatches(PyExc_OverflowError) &&
+        !PyErr_ExceptionMatches(PyExc_ValueError))
+        return 0;
+    const int overflow = PyErr_ExceptionMatches(PyExc_OverflowError);
+    PyObject *kind = PyErr_ExceptionMatches(PyExc_TypeError) ? PyExc_TypeError : PyExc_ValueError;
+    PyObject *et, *ev, *tb;
+    PyErr_Fetch(&et, &ev, &tb);
+    PyErr_NormalizeException(&et, &ev, &tb);
+    PyObject *s = ev ? PyObject_Str(ev) : NULL;
+    const char *msg = s ? PyUnicode_AsUTF8(s) : NULL;
+    if (msg == NULL) PyErr_Clear();
+    char prefix[64];
+    snprintf(prefix, sizeof prefix, "%s() argument ", fname);
+    int k = -1;
+    if (msg != NULL && strncmp(msg, prefix, strlen(prefix)) == 0) {
+        k = atoi(msg + strlen(prefix)) - 1;   /* CPython's position, 1-based */
+        const char *rest = strchr(msg + strlen(prefix), ' ');
+        msg = rest ? rest + 1 : "";
+    } else if (msg != NULL && !overflow && names_itself(msg, names)) {
+        Py_XDECREF(s);                        /* a converter's own, named message: keep it */
+        PyErr_Restore(et, ev, tb);
+        return 0;
+    } else {
+        k = first_bad_item(args, fmt);
+    }
+    char name[64];
+    param_name(names, k, name, sizeof name);
+    const char *what = overflow ? "integer out of range" : (msg ? msg : "bad type");
+    if (k >= 0 && name[0])
+        PyErr_Format(kind, "%s(): argument %d (%s): %s", fname, k + 1, name, what);
+    else
+        PyErr_Format(kind, "%s(%s): %s", fname, names, what);
+    Py_XDECREF(s);
+    Py_XDECREF(et);
+    Py_XDECREF(ev);
+    Py_XDECREF(tb);
+    return 0;
+}
 
 PyObject *bc_errorf(PyObject *type, const char *fmt, ...)
 {

@@ -32,6 +32,14 @@ typedef struct {
  * battctl.Interrupted with the partial result). */
 void bc_cancel_arm(bc_cancel *c);
 
+/*
+ * PyArg_ParseTuple with the arguments' names: `fmt` is a PyArg format without ':' or ';' suffix, `fname`
+ * the function and `names` its parameters, comma-separated ("sim, dt_s, mode").  A failed conversion's
+ * TypeError, ValueError (an array's truth value) or OverflowError (an integer beyond its C type)
+ * becomes "fname(): argument N (name): ..."; an overflow is a ValueError.  Converters (O&) that raise their own named exception keep it.
+ */
+int bc_parse(PyObject *args, const char *fmt, const char *fname, const char *names, ...);
+
 /* Set `type` with a printf-formatted message (C's %g, %e and %zd, which PyErr_Format lacks for floats)
  * and return NULL. */
 PyObject *bc_errorf(PyObject *type, const char *fmt, ...);

@@ -81,7 +81,8 @@ static PyObject *py_mc_chain(PyObject *module, PyObject *args)
     (void)module;
     PyObject *sg_o, *ag_o, *P_o, *poff_o, *off_o;
     double dt;
-    if (!PyArg_ParseTuple(args, "OOOOOd", &sg_o, &ag_o, &P_o, &poff_o, &off_o, &dt)) return NULL;
+    if (!bc_parse(args, "OOOOOd", "mc_chain", "speed_grid, accel_grid, P, p_off, off_states, dt", &sg_o, &ag_o,
+                  &P_o, &poff_o, &off_o, &dt)) return NULL;
     mc_handle *h = (mc_handle *)PyMem_Calloc(1, sizeof *h);
     if (h == NULL) return PyErr_NoMemory();
     h->sg = bc_f64_array(sg_o, "speed_grid", 1, 1);
@@ -136,8 +137,10 @@ static PyObject *py_mc_simulate(PyObject *module, PyObject *args)
     Py_ssize_t n_paths, max_steps, max_samples;
     int terminate, want_speeds, nthreads;
     PyObject *grid_o;
-    if (!PyArg_ParseTuple(args, "O&KnnppnOi", bc_conv_hold, &hold, &seed, &n_paths, &max_steps, &terminate,
-                          &want_speeds, &max_samples, &grid_o, &nthreads))
+    if (!bc_parse(args, "O&KnnppnOi", "mc_simulate",
+                  "chain, seed, n_paths, max_steps, terminate, want_speeds, max_samples, grid, nthreads",
+                  bc_conv_hold, &hold, &seed, &n_paths, &max_steps, &terminate, &want_speeds, &max_samples, &grid_o,
+                  &nthreads))
         return NULL;
     const bc_mc_chain *ch = &((mc_handle *)hold.h->ptr)->ch;
     PyArrayObject *grid = NULL, *lengths = NULL, *speeds = NULL, *offsets = NULL, *visits = NULL;

@@ -59,7 +59,8 @@ static PyObject *py_ddp_problem(PyObject *module, PyObject *args)
     bc_arr shape = BC_ARR("shape", NPY_INT64, 1, 1);
     double alpha_soc, alpha_v;
     PyObject *tables_obj;
-    if (!PyArg_ParseTuple(args, "O&ddO", bc_conv_array, &shape, &alpha_soc, &alpha_v, &tables_obj)) return NULL;
+    if (!bc_parse(args, "O&ddO", "ddp_problem", "shape, alpha_soc, alpha_voltage, tables", bc_conv_array, &shape,
+                  &alpha_soc, &alpha_v, &tables_obj)) return NULL;
     ddp_handle *h = (ddp_handle *)PyMem_Calloc(1, sizeof *h);
     PyObject *seq = NULL;
     if (h == NULL) {
@@ -165,8 +166,9 @@ static PyObject *py_ddp_backward(PyObject *module, PyObject *args)
     bc_arr steps = BC_ARR("step_table", NPY_INT32, 1, 1), forced = BC_ARR("forced", NPY_INT32, 1, 1);
     bc_arr term = BC_ARR("terminal", NPY_FLOAT64, 1, 1);
     int nthreads;
-    if (!PyArg_ParseTuple(args, "O&O&O&O&i", bc_conv_hold, &h, bc_conv_array, &steps, bc_conv_array_opt, &forced,
-                          bc_conv_array, &term, &nthreads))
+    if (!bc_parse(args, "O&O&O&O&i", "ddp_backward", "problem, step_table, forced, terminal, nthreads",
+                  bc_conv_hold, &h, bc_conv_array, &steps, bc_conv_array_opt, &forced, bc_conv_array, &term,
+                  &nthreads))
         return NULL;
     const bc_ddp_problem *pb = &((ddp_handle *)h.h->ptr)->pb;
     PyArrayObject *value0 = NULL, *policy = NULL;

@@ -43,8 +43,10 @@ static PyObject *py_new(PyObject *module, PyObject *args)
     bc_code integ = BC_CODE("integrator", 0, BC_DFN_NINT - 1), fb = BC_CODE("fallback", 0, BC_DFN_NFALLBACK - 1);
     bc_code maxst = BC_CODE("max_steps", 0, 1000000000L);
     bc_dfn_sim_opts o;
-    if (!PyArg_ParseTuple(args, "O&ddO&O&O&O&O&", bc_conv_dfn_model, &m, &o.rtol, &o.atol, bc_conv_code, &ls,
-                          bc_conv_code, &jac, bc_conv_code, &integ, bc_conv_code, &fb, bc_conv_code, &maxst))
+    if (!bc_parse(args, "O&ddO&O&O&O&O&", "dfn_new",
+                  "model, rtol, atol, linear_solver, jacobian, integrator, fallback, max_steps", bc_conv_dfn_model,
+                  &m, &o.rtol, &o.atol, bc_conv_code, &ls, bc_conv_code, &jac, bc_conv_code, &integ, bc_conv_code,
+                  &fb, bc_conv_code, &maxst))
         return NULL;
     o.linsol = (int)ls.value;
     o.jacobian = (int)jac.value;
@@ -69,7 +71,8 @@ static PyObject *py_rest(PyObject *module, PyObject *args)
     bc_real t = BC_REAL("t_s");
     bc_arr d = BC_ARR("delta", NPY_FLOAT64, 1, 1);
     double soc;
-    if (!PyArg_ParseTuple(args, "O&O&dO&", bc_conv_hold, &h, bc_conv_finite, &t, &soc, bc_conv_array_opt, &d))
+    if (!bc_parse(args, "O&O&dO&", "dfn_rest", "sim, t_s, soc, delta", bc_conv_hold, &h, bc_conv_finite, &t, &soc,
+                  bc_conv_array_opt, &d))
         return NULL;
     PyObject *result = NULL;
     if (!(soc >= 0.0 && soc <= 1.0))
@@ -111,14 +114,15 @@ static PyObject *py_run(PyObject *module, PyObject *args)
     bc_arr segv = BC_ARR("seg_val", NPY_FLOAT64, 1, 1), tout = BC_ARR("t_out", NPY_FLOAT64, 1, 1);
     bc_arr lim = BC_ARR("limits", NPY_FLOAT64, 1, 1);
     int want_y;
-    if (!PyArg_ParseTuple(args, "O&O&O&O&O&O&p", bc_conv_hold, &h, bc_conv_array, &segt, bc_conv_array, &segm,
-                          bc_conv_array, &segv, bc_conv_array, &tout, bc_conv_array, &lim, &want_y))
+    if (!bc_parse(args, "O&O&O&O&O&O&p", "dfn_run", "sim, seg_t, seg_mode, seg_val, t_out, limits, want_y",
+                  bc_conv_hold, &h, bc_conv_array, &segt, bc_conv_array, &segm, bc_conv_array, &segv, bc_conv_array,
+                  &tout, bc_conv_array, &lim, &want_y))
         return NULL;
     bc_dfn_sim *s = SIM(h);
     PyArrayObject *out = NULL, *outy = NULL;
     PyObject *result = NULL;
     if (check_schedule(bc_dfn_sim_model(s), &segt, &segm, &segv, &tout) < 0 || bc_arr_size_is(&lim, BC_DFN_NLIM) < 0 ||
-        bc_check_dfn_limits(bc_arr_f64(&lim)) < 0)
+        bc_check_dfn_limits(bc_arr_f64(&lim), "limits") < 0)
         goto done;
     const int64_t nseg = bc_arr_dim(&segt, 0) - 1, nout = bc_arr_dim(&tout, 0), n = bc_dfn_sim_model(s)->n;
     npy_intp dims[2] = { (npy_intp)(nout + 1), BC_DFN_NOUT };
@@ -178,18 +182,19 @@ static PyObject *py_step(PyObject *module, PyObject *args)
     bc_code mode = BC_CODE("mode", 0, BC_DFN_NMODE - 1);
     bc_real value = BC_REAL("value");
     double dt, lim[BC_DFN_NLIM] = { NAN, NAN, NAN, NAN, NAN };
-    if (!PyArg_ParseTuple(args, "O&dO&O&dddd", bc_conv_hold, &h, &dt, bc_conv_code, &mode, bc_conv_finite, &value,
-                          &lim[0], &lim[1], &lim[2], &lim[3]))
+    if (!bc_parse(args, "O&dO&O&dddd", "dfn_step", "sim, dt_s, mode, value, v_min, v_max, soc_min, soc_max",
+                  bc_conv_hold, &h, &dt, bc_conv_code, &mode, bc_conv_finite, &value, &lim[0], &lim[1], &lim[2],
+                  &lim[3]))
         return NULL;
     PyObject *result = NULL;
-    if (!(dt > 0.0) || !isfinite(dt)) {
-        PyErr_SetString(PyExc_ValueError, "dt_s: must be positive and finite");
+    if (!(dt >= 1e-9 && dt <= 1e9)) {
+        PyErr_SetString(PyExc_ValueError, "dt_s: must be in [1e-9, 1e9] s");
         bc_hold_release(&h);
         return NULL;
     }
     bc_dfn_sim *s = SIM(h);
     if (bc_check_dfn_target(bc_dfn_sim_model(s), (int)mode.value, value.value, "value") < 0 ||
-        bc_check_dfn_limits(lim) < 0) {
+        bc_check_dfn_limits(lim, "v_min/v_max, soc_min/soc_max") < 0) {
         bc_hold_release(&h);
         return NULL;
     }
@@ -231,12 +236,12 @@ static PyObject *py_power_step(PyObject *module, PyObject *args)
     bc_hold h = SIM_HOLD;
     bc_real p = BC_REAL("power_W"), dt = BC_REAL("dt_s");
     double qw, vmin, vmax;
-    if (!PyArg_ParseTuple(args, "O&O&O&ddd", bc_conv_hold, &h, bc_conv_finite, &p, bc_conv_finite, &dt, &qw, &vmin,
-                          &vmax))
+    if (!bc_parse(args, "O&O&O&ddd", "dfn_power_step", "sim, power_W, dt_s, q_window_As, v_min, v_max",
+                  bc_conv_hold, &h, bc_conv_finite, &p, bc_conv_finite, &dt, &qw, &vmin, &vmax))
         return NULL;
-    if (!(dt.value > 0.0) || !(qw > 0.0) || !isfinite(qw) || !(vmin > 0.0) || !(vmax > vmin) || !isfinite(vmax)) {
+    if (!(dt.value >= 1e-9 && dt.value <= 1e9) || !(qw > 0.0) || !isfinite(qw) || !(vmin > 0.0) || !(vmax > vmin) || !isfinite(vmax)) {
         bc_hold_release(&h);
-        return bc_errorf(PyExc_ValueError, "dt_s, q_window_As, v_min, v_max: need dt_s > 0, q_window_As > 0 and "
+        return bc_errorf(PyExc_ValueError, "dt_s, q_window_As, v_min, v_max: need dt_s in [1e-9, 1e9] s, q_window_As > 0 and "
                          "0 < v_min < v_max (got %g s, %g As, %g .. %g V)", dt.value, qw, vmin, vmax);
     }
     bc_dfn_sim *s = SIM(h);

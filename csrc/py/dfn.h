@@ -28,7 +28,7 @@ int bc_check_schedule_times(const bc_arr *segt, const bc_arr *tout);
 int bc_check_dfn_target(const bc_dfn_model *m, int mode, double value, const char *name);
 
 /* A limits vector in the order of DFN_LIMITS (NaN: no limit): a voltage or SOC window with both ends set
- * must not be empty; -1 with ValueError naming the limit. */
-int bc_check_dfn_limits(const double *lim);
+ * must not be empty; -1 with ValueError naming `arg` (the argument that carries them) and the limit. */
+int bc_check_dfn_limits(const double *lim, const char *arg);
 
 #endif /* BC_PY_DFN_H */

@@ -43,7 +43,8 @@ static PyObject *py_model(PyObject *module, PyObject *args)
     bc_arr par = BC_ARR("params", NPY_FLOAT64, 1, 1);
     PyObject *mesh;
     double vw[2];
-    if (!PyArg_ParseTuple(args, "O&O(dd)", bc_conv_array, &par, &mesh, &vw[0], &vw[1])) return NULL;
+    if (!bc_parse(args, "O&O(dd)", "dfn_model", "params, mesh, window", bc_conv_array, &par, &mesh, &vw[0], &vw[1]))
+        return NULL;
     if (!(vw[0] > 0.0) || !(vw[1] > vw[0]) || !isfinite(vw[1])) {
         bc_arr_release(&par);
         return bc_errorf(PyExc_ValueError, "window: expected 0 < v_min < v_max, finite, got (%g, %g) V", vw[0], vw[1]);
@@ -85,7 +86,7 @@ static PyObject *py_layout(PyObject *module, PyObject *args)
 {
     (void)module;
     const bc_dfn_model *m;
-    if (!PyArg_ParseTuple(args, "O&", bc_conv_dfn_model, &m)) return NULL;
+    if (!bc_parse(args, "O&", "dfn_layout", "model", bc_conv_dfn_model, &m)) return NULL;
     PyArrayObject *id = new_vector((npy_intp)m->n), *sc = new_vector((npy_intp)m->n);
     if (id == NULL || sc == NULL) {
         Py_XDECREF(id);
@@ -115,8 +116,8 @@ static PyObject *py_residual(PyObject *module, PyObject *args)
     bc_arr y = BC_ARR("y", NPY_FLOAT64, 1, 1), yp = BC_ARR("yp", NPY_FLOAT64, 1, 1);
     bc_code mode = BC_CODE("mode", 0, BC_DFN_NMODE - 1);
     double value;
-    if (!PyArg_ParseTuple(args, "O&O&O&O&d", bc_conv_dfn_model, &m, bc_conv_array, &y, bc_conv_array, &yp,
-                          bc_conv_code, &mode, &value))
+    if (!bc_parse(args, "O&O&O&O&d", "dfn_residual", "model, y, yp, mode, value", bc_conv_dfn_model, &m,
+                  bc_conv_array, &y, bc_conv_array, &yp, bc_conv_code, &mode, &value))
         return NULL;
     if (state_pair(m, &y, &yp) < 0) return NULL;
     PyArrayObject *res = new_vector((npy_intp)m->n);
@@ -146,8 +147,9 @@ static PyObject *py_jacobian(PyObject *module, PyObject *args)
     bc_code mode = BC_CODE("mode", 0, BC_DFN_NMODE - 1);
     double cj, value;
     int analytic = 0;
-    if (!PyArg_ParseTuple(args, "O&O&O&dO&dO&|p", bc_conv_dfn_model, &m, bc_conv_array, &y, bc_conv_array, &yp, &cj,
-                          bc_conv_code, &mode, &value, bc_conv_array, &fl, &analytic))
+    if (!bc_parse(args, "O&O&O&dO&dO&|p", "dfn_jacobian", "model, y, yp, cj, mode, value, floor, analytic",
+                  bc_conv_dfn_model, &m, bc_conv_array, &y, bc_conv_array, &yp, &cj, bc_conv_code, &mode, &value,
+                  bc_conv_array, &fl, &analytic))
         return NULL;
     PyObject *result = NULL;
     PyArrayObject *dense = NULL;
@@ -204,7 +206,7 @@ done:
 static PyObject *py_mass(PyObject *module, PyObject *args)
 {
     const bc_dfn_model *m;
-    if (!PyArg_ParseTuple(args, "O&", bc_conv_dfn_model, &m)) return NULL;
+    if (!bc_parse(args, "O&", "dfn_mass", "model", bc_conv_dfn_model, &m)) return NULL;
     bc_err err;
     bc_err_clear(&err);
     bc_dfn_csc csc;
@@ -238,7 +240,8 @@ static PyObject *py_rest_state(PyObject *module, PyObject *args)
     const bc_dfn_model *m;
     bc_arr d = BC_ARR("delta", NPY_FLOAT64, 1, 1);
     double soc;
-    if (!PyArg_ParseTuple(args, "O&dO&", bc_conv_dfn_model, &m, &soc, bc_conv_array_opt, &d)) return NULL;
+    if (!bc_parse(args, "O&dO&", "dfn_rest_state", "model, soc, delta", bc_conv_dfn_model, &m, &soc,
+                  bc_conv_array_opt, &d)) return NULL;
     if (!(soc >= 0.0 && soc <= 1.0)) {
         bc_arr_release(&d);
         return bc_errorf(PyExc_ValueError, "soc: must be in [0, 1], got %g", soc);
@@ -307,12 +310,12 @@ int bc_check_dfn_target(const bc_dfn_model *m, int mode, double value, const cha
     return 0;
 }
 
-int bc_check_dfn_limits(const double *lim)
+int bc_check_dfn_limits(const double *lim, const char *arg)
 {
     for (int k = 0; k + 1 < 4; k += 2)  /* (voltage_min, voltage_max), (soc_min, soc_max) */
         if (!isnan(lim[k]) && !isnan(lim[k + 1]) && !(lim[k + 1] > lim[k])) {
-            bc_errorf(PyExc_ValueError, "%s: the window is empty (%g .. %g)", bc_dfn_limit_names[k + 1], lim[k],
-                      lim[k + 1]);
+            bc_errorf(PyExc_ValueError, "%s: the window is empty (%s %g .. %s %g)", arg, bc_dfn_limit_names[k], lim[k],
+                      bc_dfn_limit_names[k + 1], lim[k + 1]);
             return -1;
         }
     return 0;

@@ -35,8 +35,8 @@ static PyObject *py_new(PyObject *module, PyObject *args)
     const bc_dfn_model *m;
     bc_code ncell = BC_CODE("n_cells", 1, BC_PAR_MAXCELLS), maxst = BC_CODE("max_steps", 0, 1000000000L);
     double rtol, atol;
-    if (!PyArg_ParseTuple(args, "O&O&ddO&", bc_conv_dfn_model, &m, bc_conv_code, &ncell, &rtol, &atol, bc_conv_code,
-                          &maxst))
+    if (!bc_parse(args, "O&O&ddO&", "parallel_new", "model, ncell, rtol, atol, max_steps", bc_conv_dfn_model, &m,
+                  bc_conv_code, &ncell, &rtol, &atol, bc_conv_code, &maxst))
         return NULL;
     bc_err err;
     bc_err_clear(&err);
@@ -55,8 +55,8 @@ static PyObject *py_rest(PyObject *module, PyObject *args)
     bc_hold h = PAR_HOLD;
     bc_real t = BC_REAL("t_s");
     bc_arr soc = BC_ARR("soc", NPY_FLOAT64, 1, 1), d = BC_ARR("delta", NPY_FLOAT64, 1, 2);
-    if (!PyArg_ParseTuple(args, "O&O&O&O&", bc_conv_hold, &h, bc_conv_finite, &t, bc_conv_array, &soc,
-                          bc_conv_array_opt, &d))
+    if (!bc_parse(args, "O&O&O&O&", "parallel_rest", "cells, t, soc, delta", bc_conv_hold, &h, bc_conv_finite, &t,
+                  bc_conv_array, &soc, bc_conv_array_opt, &d))
         return NULL;
     bc_dfn_parallel *s = PAR(h);
     const int N = bc_dfn_parallel_ncell(s);
@@ -95,8 +95,9 @@ static PyObject *py_run(PyObject *module, PyObject *args)
     bc_arr segt = BC_ARR("seg_t", NPY_FLOAT64, 1, 1), segI = BC_ARR("seg_I", NPY_FLOAT64, 1, 1);
     bc_arr segw = BC_ARR("seg_sw", NPY_INT32, 1, 2), tout = BC_ARR("t_out", NPY_FLOAT64, 1, 1);
     bc_arr lim = BC_ARR("limits", NPY_FLOAT64, 1, 1);
-    if (!PyArg_ParseTuple(args, "O&O&O&O&O&O&", bc_conv_hold, &h, bc_conv_array, &segt, bc_conv_array, &segI,
-                          bc_conv_array, &segw, bc_conv_array, &tout, bc_conv_array, &lim))
+    if (!bc_parse(args, "O&O&O&O&O&O&", "parallel_run", "cells, seg_t, seg_I, seg_sw, t_out, limits", bc_conv_hold,
+                  &h, bc_conv_array, &segt, bc_conv_array, &segI, bc_conv_array, &segw, bc_conv_array, &tout,
+                  bc_conv_array, &lim))
         return NULL;
     bc_dfn_parallel *s = PAR(h);
     const int N = bc_dfn_parallel_ncell(s), nq = bc_par_nout(N);
@@ -150,8 +151,8 @@ static PyObject *py_residual(PyObject *module, PyObject *args)
     const bc_dfn_model *m;
     bc_arr w = BC_ARR("sw", NPY_INT32, 1, 1), y = BC_ARR("y", NPY_FLOAT64, 1, 1), yp = BC_ARR("yp", NPY_FLOAT64, 1, 1);
     double i0, vh;
-    if (!PyArg_ParseTuple(args, "O&O&ddO&O&", bc_conv_dfn_model, &m, bc_conv_array, &w, &i0, &vh, bc_conv_array, &y,
-                          bc_conv_array, &yp))
+    if (!bc_parse(args, "O&O&ddO&O&", "parallel_residual", "model, sw, i0, v_hold, y, yp", bc_conv_dfn_model, &m,
+                  bc_conv_array, &w, &i0, &vh, bc_conv_array, &y, bc_conv_array, &yp))
         return NULL;
     PyArrayObject *res = NULL;
     const npy_intp N = bc_arr_dim(&w, 0);

@@ -38,7 +38,7 @@ static const bc_state_ops par_ops = { PAR_CAPSULE, "cells", par_size, par_time, 
 static PyObject *bc_state_get(PyObject *args, const bc_state_ops *ops)
 {
     bc_hold h = BC_HOLD(ops->capsule, ops->name, 1);
-    if (!PyArg_ParseTuple(args, "O&", bc_conv_hold, &h)) return NULL;
+    if (!bc_parse(args, "O&", "get_state", "handle", bc_conv_hold, &h)) return NULL;
     npy_intp n = (npy_intp)ops->size(h.h->ptr);
     PyArrayObject *y = (PyArrayObject *)PyArray_ZEROS(1, &n, NPY_FLOAT64, 0);
     PyObject *result = NULL;
@@ -55,7 +55,8 @@ static PyObject *bc_state_set(PyObject *args, const bc_state_ops *ops)
     bc_hold h = BC_HOLD(ops->capsule, ops->name, 1);
     bc_real t = BC_REAL("t_s");
     bc_arr y = BC_ARR("state", NPY_FLOAT64, 1, 1);
-    if (!PyArg_ParseTuple(args, "O&O&O&", bc_conv_hold, &h, bc_conv_finite, &t, bc_conv_array, &y)) return NULL;
+    if (!bc_parse(args, "O&O&O&", "set_state", "handle, t_s, state", bc_conv_hold, &h, bc_conv_finite, &t,
+                  bc_conv_array, &y)) return NULL;
     PyObject *result = NULL;
     if (bc_arr_size_is(&y, ops->size(h.h->ptr)) == 0 && bc_arr_finite(&y) == 0) {
         ops->set(h.h->ptr, t.value, bc_arr_f64(&y));
@@ -70,7 +71,7 @@ static PyObject *bc_state_set(PyObject *args, const bc_state_ops *ops)
 static PyObject *bc_state_stats(PyObject *args, const bc_state_ops *ops)
 {
     bc_hold h = BC_HOLD(ops->capsule, ops->name, 1);
-    if (!PyArg_ParseTuple(args, "O&", bc_conv_hold, &h)) return NULL;
+    if (!bc_parse(args, "O&", "stats", "handle", bc_conv_hold, &h)) return NULL;
     bc_dfn_stats st;
     ops->stats(h.h->ptr, &st);
     bc_hold_release(&h);

@@ -13,7 +13,8 @@ static PyObject *py_ida_check(PyObject *module, PyObject *args)
     int linsol;
     long max_steps;
     PyObject *tout_obj;
-    if (!PyArg_ParseTuple(args, "ddddOiddl", &k1, &k2, &y0, &y3g, &tout_obj, &linsol, &rtol, &atol, &max_steps))
+    if (!bc_parse(args, "ddddOiddl", "ida_check", "k1, k2, y0, y3_guess, tout, linsol, rtol, atol, max_steps", &k1,
+                  &k2, &y0, &y3g, &tout_obj, &linsol, &rtol, &atol, &max_steps))
         return NULL;
     PyArrayObject *tout = bc_f64_array(tout_obj, "tout", 1, 1);
     if (tout == NULL) return NULL;

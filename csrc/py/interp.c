@@ -12,7 +12,8 @@ static PyObject *py_interp(PyObject *module, PyObject *args)
     PyObject *grids_obj, *values_obj, *points_obj;
     Py_ssize_t nchan;
     int mode, nthreads;
-    if (!PyArg_ParseTuple(args, "OOnOii", &grids_obj, &values_obj, &nchan, &points_obj, &mode, &nthreads))
+    if (!bc_parse(args, "OOnOii", "interp", "grids, values, nchan, points, mode, nthreads", &grids_obj, &values_obj,
+                  &nchan, &points_obj, &mode, &nthreads))
         return NULL;
     if (!PyTuple_Check(grids_obj)) {
         PyErr_SetString(PyExc_TypeError, "grids: expected a tuple of 1-D arrays");

@@ -51,8 +51,11 @@ static int film_parse(PyObject *module, PyObject *obj, int mode, film_arg *f)
     memset(f, 0, sizeof *f);
     if (obj == Py_None) return 0;
     PyObject *a0, *a1, *tb;
-    if (!PyTuple_Check(obj) || !PyArg_ParseTuple(obj, "OOO;film: expected (soc, current, rate table)", &a0, &a1, &tb))
+    if (!PyTuple_Check(obj)) {
+        PyErr_Format(PyExc_TypeError, "film: expected (soc, current, rate table) or None, got %s", Py_TYPE(obj)->tp_name);
         return -1;
+    }
+    if (!PyArg_ParseTuple(obj, "OOO;film: expected (soc, current, rate table)", &a0, &a1, &tb)) return -1;
     f->ax[0] = bc_f64_array(a0, "film soc axis", 1, 1);
     f->ax[1] = bc_f64_array(a1, "film current axis", 1, 1);
     f->tab = bc_f64_array(tb, "film table", 2, 2);
@@ -101,9 +104,10 @@ static PyObject *py_stage_cost(PyObject *module, PyObject *args)
                      BC_ARR("fuel_g", NPY_FLOAT64, 1, 1), BC_ARR("voc", NPY_FLOAT64, 1, 1),
                      BC_ARR("icell", NPY_FLOAT64, 1, 1) };
     PyObject *film_o;
-    if (!PyArg_ParseTuple(args, "O&O&O&OO&O&O&O&O&", bc_conv_code, &kind, bc_conv_code, &health, bc_conv_array, &par,
-                          &film_o, bc_conv_array, &in[0], bc_conv_array, &in[1], bc_conv_array, &in[2], bc_conv_array,
-                          &in[3], bc_conv_array, &in[4]))
+    if (!bc_parse(args, "O&O&O&OO&O&O&O&O&", "phev_stage_cost",
+                  "kind, health, params, film, soc, soc_next, fuel_g, voc, icell", bc_conv_code, &kind,
+                  bc_conv_code, &health, bc_conv_array, &par, &film_o, bc_conv_array, &in[0], bc_conv_array, &in[1],
+                  bc_conv_array, &in[2], bc_conv_array, &in[3], bc_conv_array, &in[4]))
         return NULL;
     PyObject *result = NULL;
     film_arg film;
@@ -161,9 +165,11 @@ static PyObject *py_controller(PyObject *module, PyObject *args)
     bc_code kind = BC_CODE("kind", 0, BC_PHEV_NKIND - 1), health = BC_CODE("health", 0, BC_PHEV_NHEALTH - 1);
     bc_code mode = BC_CODE("mode", 0, BC_PHEV_NMODE - 1), cand = BC_CODE("candidates", 0, BC_PHEV_NCAND - 1);
     unsigned int reject;
-    if (!PyArg_ParseTuple(args, "OOOOOO&O&O&O&O&OIO&O&", &model_o, &feas_o, &prob_o, &ga_o, &pol_o, bc_conv_array, &J,
-                          bc_conv_array, &uo, bc_conv_code, &kind, bc_conv_code, &health, bc_conv_array, &par, &film_o,
-                          &reject, bc_conv_code, &mode, bc_conv_code, &cand))
+    if (!bc_parse(args, "OOOOOO&O&O&O&O&OIO&O&", "phev_controller",
+                  "model, feas, problem, grid_a, policy, J, controls, kind, health, params, film, reject, mode, candidates",
+                  &model_o, &feas_o, &prob_o, &ga_o, &pol_o, bc_conv_array, &J, bc_conv_array, &uo, bc_conv_code,
+                  &kind, bc_conv_code, &health, bc_conv_array, &par, &film_o, &reject, bc_conv_code, &mode,
+                  bc_conv_code, &cand))
         return NULL;
     ctrl_handle *h = (ctrl_handle *)PyMem_Calloc(1, sizeof *h);
     if (h == NULL) {
@@ -199,6 +205,16 @@ static PyObject *py_controller(PyObject *module, PyObject *args)
     if (film_parse(module, film_o, BC_INTERP_CLAMP, &h->film) < 0) goto fail;
     bc_phev_cost cost;
     if (cost_parse(module, &kind, &health, &par, &h->film, &cost) < 0) goto fail;
+    {
+        const double *g = (const double *)PyArray_DATA(h->grid_a);
+        const npy_intp n = PyArray_DIM(h->grid_a, 0);
+        int ok = n >= 2;
+        for (npy_intp k = 0; ok && k < n; ++k) ok = isfinite(g[k]) && (k == 0 || g[k] > g[k - 1]);
+        if (!ok) {
+            PyErr_SetString(PyExc_ValueError, "grid_a: at least 2 finite, strictly increasing accelerations");
+            goto fail;
+        }
+    }
     bc_err err;
     bc_err_clear(&err);
     int st;
@@ -239,7 +255,7 @@ static PyObject *py_choose(PyObject *module, PyObject *args)
 {
     bc_hold h = CTRL_HOLD;
     bc_arr x = BC_ARR("x", NPY_FLOAT64, 1, 1);
-    if (!PyArg_ParseTuple(args, "O&O&", bc_conv_hold, &h, bc_conv_array, &x)) return NULL;
+    if (!bc_parse(args, "O&O&", "phev_choose", "ctrl, x", bc_conv_hold, &h, bc_conv_array, &x)) return NULL;
     PyObject *result = NULL;
     if (state_arg(&x) < 0) goto done;
     const bc_phev_ctrl *c = CTRL(h);
@@ -268,7 +284,8 @@ static PyObject *py_explain(PyObject *module, PyObject *args)
 {
     bc_hold h = CTRL_HOLD;
     bc_arr x = BC_ARR("x", NPY_FLOAT64, 1, 1), ids = BC_ARR("ids", NPY_INT32, 1, 1);
-    if (!PyArg_ParseTuple(args, "O&O&O&", bc_conv_hold, &h, bc_conv_array, &x, bc_conv_array, &ids)) return NULL;
+    if (!bc_parse(args, "O&O&O&", "phev_explain", "ctrl, x, ids", bc_conv_hold, &h, bc_conv_array, &x,
+                  bc_conv_array, &ids)) return NULL;
     PyObject *result = NULL;
     PyArrayObject *ok = NULL, *g = NULL, *ej = NULL;
     if (state_arg(&x) < 0) goto done;
@@ -305,9 +322,10 @@ static PyObject *py_run(PyObject *module, PyObject *args)
     PyObject *sim_o;
     bc_phev_plant pl;
     memset(&pl, 0, sizeof pl);
-    if (!PyArg_ParseTuple(args, "O&O&O&O&O&Odddd", bc_conv_hold, &h, bc_conv_array, &sp, bc_conv_finite, &soc0,
-                          bc_conv_finite, &we0, bc_conv_code, &plant, &sim_o, &pl.n_cells, &pl.q_window_As, &pl.v_min,
-                          &pl.v_max))
+    if (!bc_parse(args, "O&O&O&O&O&Odddd", "phev_run",
+                  "ctrl, speed, soc0, omega_e0, plant, sim, n_cells, q_window_As, v_min, v_max", bc_conv_hold, &h,
+                  bc_conv_array, &sp, bc_conv_finite, &soc0, bc_conv_finite, &we0, bc_conv_code, &plant, &sim_o,
+                  &pl.n_cells, &pl.q_window_As, &pl.v_min, &pl.v_max))
         return NULL;
     PyObject *result = NULL;
     PyArrayObject *rec = NULL, *irec = NULL;
@@ -317,8 +335,16 @@ static PyObject *py_run(PyObject *module, PyObject *args)
         pl.sim = (bc_dfn_sim *)sim.h->ptr;
     }
     const npy_intp N = bc_arr_dim(&sp, 0);
-    if (N < 2 || bc_arr_finite(&sp) < 0) {
-        if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "speed: expected at least 2 samples");
+    if (!(soc0.value >= 0.0 && soc0.value <= 1.0) || !(we0.value >= 0.0)) {
+        bc_errorf(PyExc_ValueError, "soc0, omega_e0: need 0 <= soc0 <= 1 and omega_e0 >= 0 (got %g, %g rad/s)",
+                  soc0.value, we0.value);
+        goto done;
+    }
+    int neg = 0;
+    for (npy_intp k = 0; k < N; ++k) neg |= bc_arr_f64(&sp)[k] < 0.0;
+    if (N < 2 || bc_arr_finite(&sp) < 0 || neg) {
+        if (!PyErr_Occurred())
+            PyErr_SetString(PyExc_ValueError, neg ? "speed: must be >= 0" : "speed: expected at least 2 samples");
         goto done;
     }
     npy_intp dr[2] = { N - 1, BC_PHEV_NREC }, di[2] = { N - 1, BC_PHEV_NIREC };
@@ -395,9 +421,10 @@ static PyObject *py_evaluate(PyObject *module, PyObject *args)
     int nthreads;
     bc_phev_plant_spec ps;
     memset(&ps, 0, sizeof ps);
-    if (!PyArg_ParseTuple(args, "O&O&O&O&dO&OOddddi", bc_conv_hold, &h, bc_conv_array, &off, bc_conv_array, &sp,
-                          bc_conv_array, &s0, &cs, bc_conv_code, &plant, &model_o, &opts_o, &ps.n_cells,
-                          &ps.q_window_As, &ps.v_min, &ps.v_max, &nthreads))
+    if (!bc_parse(args, "O&O&O&O&dO&OOddddi", "phev_evaluate",
+                  "ctrl, offsets, speeds, soc0, cs_threshold, plant, model, opts, n_cells, q_window_As, v_min, v_max, nthreads",
+                  bc_conv_hold, &h, bc_conv_array, &off, bc_conv_array, &sp, bc_conv_array, &s0, &cs, bc_conv_code,
+                  &plant, &model_o, &opts_o, &ps.n_cells, &ps.q_window_As, &ps.v_min, &ps.v_max, &nthreads))
         return NULL;
     PyObject *result = NULL;
     PyArrayObject *met = NULL;

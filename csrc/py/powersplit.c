@@ -18,6 +18,7 @@
  */
 #include "py/handles.h"
 
+#include <math.h>
 #include <string.h>
 
 #define PS_CAPSULE BC_PS_CAPSULE
@@ -102,7 +103,7 @@ static PyObject *py_model(PyObject *module, PyObject *args)
     (void)module;
     bc_arr par = BC_ARR("params", NPY_FLOAT64, 1, 1);
     PyObject *tables;
-    if (!PyArg_ParseTuple(args, "O&O", bc_conv_array, &par, &tables)) return NULL;
+    if (!bc_parse(args, "O&O", "powersplit_model", "params, tables", bc_conv_array, &par, &tables)) return NULL;
     ps_handle *h = NULL;
     if (bc_arr_size_is(&par, BC_PS_NPARAM) < 0 || bc_arr_finite(&par) < 0) goto fail;
     if (!PyTuple_Check(tables) || PyTuple_GET_SIZE(tables) != BC_PS_NTABLE) {
@@ -158,7 +159,8 @@ static PyObject *py_pairs(PyObject *module, PyObject *args)
     bc_hold h = PS_HOLD;
     PyObject *so, *co;
     int want_detail, nthreads;
-    if (!PyArg_ParseTuple(args, "O&OOpi", bc_conv_hold, &h, &so, &co, &want_detail, &nthreads)) return NULL;
+    if (!bc_parse(args, "O&OOpi", "powersplit_pairs", "model, states, controls, detail, nthreads", bc_conv_hold, &h,
+                  &so, &co, &want_detail, &nthreads)) return NULL;
     const bc_ps_model *m = PS_MODEL(h);
     PyArrayObject *st = NULL, *ct = NULL, *nx = NULL, *fu = NULL, *pb = NULL, *ic = NULL, *vc = NULL, *fl = NULL,
                   *de = NULL;
@@ -294,7 +296,8 @@ static PyObject *py_grid_mask(PyObject *module, PyObject *args)
     PyObject *so, *co, *feas_o;
     unsigned int reject;
     int nthreads;
-    if (!PyArg_ParseTuple(args, "O&OOIOi", bc_conv_hold, &h, &so, &co, &reject, &feas_o, &nthreads))
+    if (!bc_parse(args, "O&OOIOi", "powersplit_grid_mask", "model, states, controls, reject, feas, nthreads",
+                  bc_conv_hold, &h, &so, &co, &reject, &feas_o, &nthreads))
         return NULL;
     grid_args g;
     if (grid_args_parse(so, co, feas_o, &g) < 0) return NULL;
@@ -343,7 +346,8 @@ static PyObject *py_grid_csr(PyObject *module, PyObject *args)
     bc_hold h = PS_HOLD;
     PyObject *so, *co, *feas_o, *mask_o, *indptr_o;
     int nthreads;
-    if (!PyArg_ParseTuple(args, "O&OOOOOi", bc_conv_hold, &h, &so, &co, &feas_o, &mask_o, &indptr_o, &nthreads))
+    if (!bc_parse(args, "O&OOOOOi", "powersplit_grid_csr", "model, states, controls, feas, mask, indptr, nthreads",
+                  bc_conv_hold, &h, &so, &co, &feas_o, &mask_o, &indptr_o, &nthreads))
         return NULL;
     grid_args g;
     if (grid_args_parse(so, co, feas_o, &g) < 0) return NULL;
@@ -402,7 +406,7 @@ static PyObject *py_pack_eval(PyObject *module, PyObject *args)
     (void)module;
     bc_hold h = PS_HOLD;
     PyObject *pw_o, *soc_o;
-    if (!PyArg_ParseTuple(args, "O&OO", bc_conv_hold, &h, &pw_o, &soc_o)) return NULL;
+    if (!bc_parse(args, "O&OO", "pack_eval", "model, power_W, soc", bc_conv_hold, &h, &pw_o, &soc_o)) return NULL;
     const bc_ps_model *m = PS_MODEL(h);
     PyArrayObject *pw = NULL, *sc = NULL, *out = NULL;
     pw = bc_f64_array(pw_o, "power_W", 1, 1);
@@ -417,6 +421,11 @@ static PyObject *py_pack_eval(PyObject *module, PyObject *args)
     out = (PyArrayObject *)PyArray_SimpleNew(2, d, NPY_FLOAT64);
     if (out == NULL) goto fail;
     const double *p = (const double *)PyArray_DATA(pw), *s = (const double *)PyArray_DATA(sc);
+    for (npy_intp k = 0; k < n; ++k)
+        if (!isfinite(p[k]) || !isfinite(s[k])) {
+            bc_errorf(PyExc_ValueError, "power_W/soc: entry %zd is not finite (%g W, SOC %g)", (Py_ssize_t)k, p[k], s[k]);
+            goto fail;
+        }
     double *o = (double *)PyArray_DATA(out);
     Py_BEGIN_ALLOW_THREADS
     for (npy_intp k = 0; k < n; ++k) {

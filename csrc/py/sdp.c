@@ -58,7 +58,7 @@ static PyObject *py_sdp_locate(PyObject *module, PyObject *args)
 {
     PyObject *grids, *ns_obj;
     int nthreads;
-    if (!PyArg_ParseTuple(args, "OOi", &grids, &ns_obj, &nthreads)) return NULL;
+    if (!bc_parse(args, "OOi", "sdp_locate", "grids3, next_state, nthreads", &grids, &ns_obj, &nthreads)) return NULL;
     sdp_arrays a;
     memset(&a, 0, sizeof a);
     bc_sdp_problem pb;
@@ -204,8 +204,9 @@ static PyObject *py_sdp_problem(PyObject *module, PyObject *args)
     PyObject *grids, *indptr, *controls, *base, *t, *P, *p_off, *fill_obj;
     Py_ssize_t na;
     bc_real empty_cost = BC_REAL("empty_cost");
-    if (!PyArg_ParseTuple(args, "OnOOOOOOO&O", &grids, &na, &indptr, &controls, &base, &t, &P, &p_off,
-                          bc_conv_finite, &empty_cost, &fill_obj))
+    if (!bc_parse(args, "OnOOOOOOO&O", "sdp_problem",
+                  "grids3, na, indptr, controls, base, t, P, p_off, empty_cost, fill_src", &grids, &na, &indptr,
+                  &controls, &base, &t, &P, &p_off, bc_conv_finite, &empty_cost, &fill_obj))
         return NULL;
     if (controls == Py_None) {
         PyErr_SetString(PyExc_TypeError, "controls: required");
@@ -242,7 +243,7 @@ const bc_sdp_problem *bc_sdp_problem_of(PyObject *capsule, const char *name)
 static PyObject *py_sdp_reachable(PyObject *module, PyObject *args)
 {
     bc_hold h = SDP_HOLD;
-    if (!PyArg_ParseTuple(args, "O&", bc_conv_hold, &h)) return NULL;
+    if (!bc_parse(args, "O&", "sdp_reachable", "problem", bc_conv_hold, &h)) return NULL;
     const bc_sdp_problem *pb = SDP_PB(h);
     npy_intp S = (npy_intp)bc_sdp_nstates(pb);
     PyArrayObject *reach = (PyArrayObject *)PyArray_SimpleNew(1, &S, NPY_UINT8);
@@ -266,7 +267,8 @@ static PyObject *py_sdp_improve(PyObject *module, PyObject *args)
     bc_hold h = SDP_HOLD;
     PyObject *g_obj, *J_obj, *ctrl_obj = Py_None;
     int nthreads;
-    if (!PyArg_ParseTuple(args, "O&OOi|O", bc_conv_hold, &h, &g_obj, &J_obj, &nthreads, &ctrl_obj)) return NULL;
+    if (!bc_parse(args, "O&OOi|O", "sdp_improve", "problem, g, J, nthreads, ctrl", bc_conv_hold, &h, &g_obj, &J_obj,
+                  &nthreads, &ctrl_obj)) return NULL;
     const bc_sdp_problem *pb = SDP_PB(h);
     npy_intp S = (npy_intp)bc_sdp_nstates(pb), nnz = (npy_intp)bc_sdp_nnz(pb);
     PyArrayObject *g = NULL, *J = NULL, *Jnew = NULL, *pos = NULL;
@@ -315,7 +317,8 @@ static PyObject *py_sdp_evaluate(PyObject *module, PyObject *args)
     PyObject *g_obj, *pos_obj, *J_obj;
     int max_iter, nthreads;
     double tol;
-    if (!PyArg_ParseTuple(args, "O&OOOidi", bc_conv_hold, &h, &g_obj, &pos_obj, &J_obj, &max_iter, &tol, &nthreads))
+    if (!bc_parse(args, "O&OOOidi", "sdp_evaluate", "problem, g, pos, J, max_iter, tol, nthreads", bc_conv_hold, &h,
+                  &g_obj, &pos_obj, &J_obj, &max_iter, &tol, &nthreads))
         return NULL;
     const bc_sdp_problem *pb = SDP_PB(h);
     npy_intp S = (npy_intp)bc_sdp_nstates(pb), nnz = (npy_intp)bc_sdp_nnz(pb);

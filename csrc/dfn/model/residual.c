@@ -123,16 +123,20 @@ int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, i
         return bc_fail(err, BC_EVALUE, "mesh: at most %d cells per region", BC_DFN_MAXX);
     if (nr_n < 1 || nr_p < 1 || nr_n > BC_DFN_MAXR || nr_p > BC_DFN_MAXR)
         return bc_fail(err, BC_EVALUE, "mesh: shells per particle must be in [1, %d]", BC_DFN_MAXR);
-    const double pos[] = { p->L_n, p->L_s, p->L_p, p->R_n, p->R_p, p->cmax_n, p->cmax_p, p->D1_n, p->D1_p,
-                           p->D2, p->eps1_n, p->eps1_p, p->eps2_n, p->eps2_s, p->eps2_p, p->sigma_n,
-                           p->sigma_p, p->area, p->a_n, p->a_p, p->alpha, p->k_n, p->k_p, p->T, p->ce0,
-                           p->M_P, p->rho_P, p->kappa_P };
+    const struct { const char *name; double v; } pos[] = {
+        { "L_n", p->L_n }, { "L_s", p->L_s }, { "L_p", p->L_p }, { "R_n", p->R_n }, { "R_p", p->R_p },
+        { "cmax_n", p->cmax_n }, { "cmax_p", p->cmax_p }, { "D1_n", p->D1_n }, { "D1_p", p->D1_p }, { "D2", p->D2 },
+        { "eps1_n", p->eps1_n }, { "eps1_p", p->eps1_p }, { "eps2_n", p->eps2_n }, { "eps2_s", p->eps2_s },
+        { "eps2_p", p->eps2_p }, { "sigma_n", p->sigma_n }, { "sigma_p", p->sigma_p }, { "area", p->area },
+        { "a_n", p->a_n }, { "a_p", p->a_p }, { "alpha", p->alpha }, { "k_n", p->k_n }, { "k_p", p->k_p },
+        { "T", p->T }, { "ce0", p->ce0 }, { "M_P", p->M_P }, { "rho_P", p->rho_P }, { "kappa_P", p->kappa_P } };
     for (size_t k = 0; k < sizeof pos / sizeof pos[0]; ++k)
-        if (!(pos[k] > 0.0) || !isfinite(pos[k]))
-            return bc_fail(err, BC_EVALUE, "parameters: a positive parameter is %g", pos[k]);
-    if (!(p->t_plus >= 0.0 && p->t_plus < 1.0)) return bc_fail(err, BC_EVALUE, "parameters: t_plus not in [0, 1)");
+        if (!(pos[k].v > 0.0) || !isfinite(pos[k].v))
+            return bc_fail(err, BC_EVALUE, "params: %s must be positive and finite, got %g", pos[k].name, pos[k].v);
+    if (!(p->t_plus >= 0.0 && p->t_plus < 1.0))
+        return bc_fail(err, BC_EVALUE, "params: t_plus must be in [0, 1), got %g", p->t_plus);
     if (!(p->i0s >= 0.0) || !(p->R_SEI >= 0.0) || !isfinite(p->U_sref) || !isfinite(p->brug))
-        return bc_fail(err, BC_EVALUE, "parameters: i0s and R_SEI must be >= 0, U_sref and brug finite");
+        return bc_fail(err, BC_EVALUE, "params: i0s and R_SEI must be >= 0, U_sref and brug finite");
     m->p = *p;
     m->nn = nn;
     m->ns = ns;

@@ -377,7 +377,7 @@ int bc_dfn_parallel_run(bc_dfn_parallel *s, int64_t nseg, const double *seg_t, c
             any |= c;
         }
         if (!any && seg_I[k] != 0.0) {
-            bc_fail(err, BC_EVALUE, "segment %lld: every switch is open but the pack current is %g A (not 0)",
+            bc_fail(err, BC_EVALUE, "seg_sw: segment %lld: every switch is open but the pack current is %g A (not 0)",
                     (long long)k, seg_I[k]);
             goto done;
         }
