@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import Optional, Sequence
 
 import math
+import operator
 
 import numpy as np
 
@@ -96,7 +97,10 @@ def as_positive_int(value, name: str) -> int:
     """Return ``value`` as a positive int, or raise naming ``name``."""
     if isinstance(value, bool) or not hasattr(value, "__index__"):
         raise TypeError(f"{name}: expected a positive integer, got {type(value).__name__}")
-    v = int(value)
+    try:
+        v = operator.index(value)     # an array has __index__ too, but only a 0-d integer one converts
+    except TypeError:
+        raise TypeError(f"{name}: expected a positive integer, got {type(value).__name__}") from None
     if v < 1:
         raise ValueError(f"{name}: expected a positive integer, got {v}")
     return v

@@ -72,6 +72,23 @@ def test_double_hostile_arguments(runner, target):
     case()
 
 
+@pytest.mark.parametrize("label", sorted(F.PUBLIC_LABELS))
+def test_public_entry_point_survives_hostile_keywords(runner, label):
+    """Each keyword of each public entry point replaced by each hostile value: a result, or a documented
+    exception that names the keyword."""
+    given, names = runner.public[label]
+    names = names + [n for n in given if n not in names]   # option keywords (SDPSolver.solve's **options)
+    out = runner.run_public(label)
+    assert out.kind == "ok", F.acceptable(label, out, names)
+    bad = []
+    for name in given:
+        for spec in F.SPECS:
+            why = F.acceptable(label, runner.run_public(label, [(name, spec)]), names)
+            if why:
+                bad.append(f"{label} {name} <- {spec}: {why}")
+    assert not bad, "\n".join(bad[:25]) + (f"\n... {len(bad)} in all" if len(bad) > 25 else "")
+
+
 def _error_path(runner, target):
     """A mutation that makes target raise one of the allowed exceptions (its error path)."""
     for pos in range(runner.targets[target]):

@@ -378,7 +378,7 @@ def simulate(model: DFN, experiment: Union[Step, Sequence[Step]], *, soc0: float
     film_thickness_m : float or array, optional
         Initial film of the rested cell (default 0, a fresh cell).
     n_out : int
-        Output rows per non-sampled step (evenly spaced over its maximum duration).
+        Output rows per non-sampled step (evenly spaced over its maximum duration), 1 to 10^7.
     output_period_s : float, optional
         Output period [s] instead of ``n_out`` (sampled profiles default to every sample).
     fields : bool
@@ -392,10 +392,20 @@ def simulate(model: DFN, experiment: Union[Step, Sequence[Step]], *, soc0: float
     """
     if not isinstance(model, DFN):
         raise TypeError(f"model: expected DFN, got {type(model).__name__}")
-    steps = [experiment] if isinstance(experiment, (CC, CV, CP, Rest, Profile)) else list(experiment)
+    kinds = (CC, CV, CP, Rest, Profile)
+    if isinstance(experiment, kinds):
+        steps = [experiment]
+    elif isinstance(experiment, (list, tuple)) and all(isinstance(s, kinds) for s in experiment):
+        steps = list(experiment)
+    else:
+        raise TypeError(f"experiment: expected a step (CC, CV, CP, Rest, Profile) or a list of steps, got "
+                        f"{type(experiment).__name__}")
     if not steps:
         raise ValueError("experiment: no steps")
+    soc0 = as_float(soc0, "soc0", lo=0.0, hi=1.0)
     n_out = as_positive_int(n_out, "n_out")
+    if n_out > 10_000_000:
+        raise ValueError(f"n_out: at most 10^7 output points per step, got {n_out}")
     period = None if output_period_s is None else as_float(output_period_s, "output_period_s", lo=0, lo_open=True)
     sim = Simulator(model)
     if initial is not None:

@@ -103,7 +103,7 @@ class Profile:
     def __post_init__(self) -> None:
         object.__setattr__(self, "values", as_array(self.values, "values", ndim=1, min_size=1))
         as_float(self.dt_s, "dt_s", lo=0.0, lo_open=True)
-        if self.kind not in ("current", "power", "voltage"):
+        if not isinstance(self.kind, str) or self.kind not in ("current", "power", "voltage"):
             raise ValueError(f"kind: expected 'current', 'power' or 'voltage', got {self.kind!r}")
 
     @property

@@ -75,7 +75,7 @@ MESH_FIELDS = tuple(f.name for f in fields(Mesh))
 
 
 def _choice(value: str, name: str, allowed) -> str:
-    if value not in allowed:
+    if not isinstance(value, str) or value not in allowed:
         raise ValueError(f"{name}: expected one of {', '.join(map(repr, allowed))}, got {value!r}")
     return value
 

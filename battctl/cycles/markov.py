@@ -258,7 +258,7 @@ def fit_markov_chain(cycles: Sequence = DEFAULT_TRAINING, speed_grid_m_s=None, a
     accel_grid_m_s2 : array_like, optional
         Strictly increasing, containing 0 [m/s^2]; default :func:`default_accel_grid`.
     dt_s : float
-        Time step [s]; cycles with another sample period are resampled.
+        Time step [s], 1 ms to 1 h; cycles with another sample period are resampled.
     unvisited : {"nearest", "hold"}
         Treatment of states without training data (module docstring).
     pseudocount : float
@@ -282,7 +282,7 @@ def fit_markov_chain(cycles: Sequence = DEFAULT_TRAINING, speed_grid_m_s=None, a
         raise ValueError(f"speed_grid_m_s: the first point must be 0 (vehicle at rest), got {sg[0]}")
     if not (ag == 0.0).any():
         raise ValueError("accel_grid_m_s2: must contain 0 (cruise and standstill)")
-    dt_s = as_float(dt_s, "dt_s", lo=0.0, lo_open=True)
+    dt_s = as_float(dt_s, "dt_s", lo=1e-3, hi=3600.0)
     if unvisited not in ("nearest", "hold"):
         raise ValueError(f"unvisited: expected 'nearest' or 'hold', got {unvisited!r}")
     pseudocount = as_float(pseudocount, "pseudocount", lo=0.0)

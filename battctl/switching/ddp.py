@@ -234,6 +234,9 @@ class DDPSolver:
         if not isinstance(pack, SwitchedCells):
             raise TypeError("pack: expected a SwitchedCells")
         self.pack = pack
+        if isinstance(axes, (str, bytes, dict)) or not hasattr(axes, "__len__") or \
+                (isinstance(axes, np.ndarray) and axes.ndim == 0) or len(axes) == 0:
+            raise TypeError(f"axes: expected an SOC grid (1-D array) or one per cell, got {type(axes).__name__}")
         if isinstance(axes, np.ndarray) and axes.ndim == 1 or np.ndim(axes[0]) == 0:
             axes = [axes] * pack.n_cells
         if len(axes) != pack.n_cells:

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -273,6 +273,12 @@ def build_admissible(pt: Powertrain, state_axes: Optional[dict] = None, control_
     -------
     AdmissibleSets
     """
+    if not isinstance(pt, Powertrain):
+        raise TypeError(f"pt: expected a Powertrain, got {type(pt).__name__}")
+    if state_axes is not None and not isinstance(state_axes, Mapping):
+        raise TypeError(f"state_axes: expected a mapping of axis name to values, got {type(state_axes).__name__}")
+    if control_axes is not None and not isinstance(control_axes, Mapping):
+        raise TypeError(f"control_axes: expected a mapping of axis name to values, got {type(control_axes).__name__}")
     sa = default_state_grid(pt) if state_axes is None else dict(state_axes)
     ca = default_control_grid(pt) if control_axes is None else dict(control_axes)
     if set(sa) != set(AXES):
