@@ -287,122 +287,6 @@ def warm_up() -> dict:
     return r.calls
 
 
-#: The public entry points of :func:`public_calls` (a test parametrises over them).
-PUBLIC_LABELS = ("GridInterpolator", "interpn", "DFNOptions", "Mesh", "simulate", "CC", "Profile", "Simulator.step",
-                 "Simulator.rest_at", "ParallelCells.run", "fit_markov_chain", "sample_cycles", "FilmMap",
-                 "SwitchedCells", "DDPSolver", "DDPSolver.solve", "SDPSolver.solve", "Powertrain.transition",
-                 "build_admissible", "ida_check.solve")
-
-
-def public_calls() -> dict:
-    """Valid keyword calls of the public entry points: label -> (callable, kwargs).  Stateful objects are
-    built fresh for each case by the factories (a callable taking no argument returns the bound method)."""
-    import warnings
-
-    warnings.simplefilter("ignore")
-    import battctl
-    from battctl import cycles as bc
-    from battctl import ida_check
-    from battctl.aging.film_map import FilmMap
-    from battctl.cell import CC, DFN, Profile, simulate
-    from battctl.cell.options import DFNOptions, Mesh
-    from battctl.cell.parallel import ParallelCells
-    from battctl.dp import SDPSolver
-    from battctl.dp.synthetic import synthetic_problem
-    from battctl.switching import DDPSolver, SwitchedCells, soc_grid
-    from battctl.switching.ch4 import default_cell
-    from battctl.vehicle import Powertrain
-    from battctl.vehicle.admissible import build_admissible, default_control_grid, default_state_grid
-
-    battctl.set_num_threads(1)
-    g = [np.linspace(0, 1, 4)] * 2
-    vals = np.arange(16.0).reshape(4, 4)
-    mesh = Mesh(4, 3, 4, 4, 4)
-    model = DFN(options=DFNOptions(mesh=mesh))
-    pmodel = DFN(options=DFNOptions(mesh=mesh, integrator="ida"))
-    chain = bc.fit_markov_chain(p_stop=0.02)
-    soc = np.linspace(0, 1, 5)
-    cur = np.linspace(-4.6, 4.6, 5)
-    fmap = FilmMap(soc, cur, np.full((5, 5), 1e-13))
-    ecm = default_cell()
-    pack = SwitchedCells(ecm, fmap, n_cells=2, dt_s=60.0)
-    sd = synthetic_problem((3, 3, 3, 2), (2, 2), density=0.6, seed=0)
-    solver = SDPSolver(*sd["axes"], sd["indptr"], sd["controls"], sd["next_state"], sd["P"], sd["p_off"])
-    pt = Powertrain()
-
-    def sim_step():
-        return model.simulator(0.5).step
-
-    def sim_rest():
-        return model.simulator(0.5).rest_at
-
-    def par_run():
-        pp = ParallelCells(pmodel, n_cells=2)
-        pp.rest_at([0.4, 0.6])
-        return pp.run
-
-    return {
-        "GridInterpolator": (battctl.GridInterpolator, dict(grids=g, values=vals)),
-        "interpn": (battctl.interpn, dict(grids=g, values=vals, points=np.full((3, 2), 0.5))),
-        "DFNOptions": (DFNOptions, dict(mesh=mesh, rtol=1e-4, atol=1e-6, integrator="bdf")),
-        "Mesh": (Mesh, dict(n_neg=4, n_sep=3, n_pos=4, n_r_neg=4, n_r_pos=4)),
-        "simulate": (simulate, dict(model=model, experiment=CC(2.3, duration_s=10.0), soc0=0.5, n_out=5)),
-        "CC": (CC, dict(current_A=2.3, until_voltage_V=3.0, until_soc=0.2, duration_s=10.0)),
-        "Profile": (Profile, dict(values=np.array([1.0, -1.0]), dt_s=1.0, kind="current")),
-        "Simulator.step": (_Fresh(sim_step), dict(dt_s=1.0, current_A=1.0, v_min_V=2.0, v_max_V=3.6)),
-        "Simulator.rest_at": (_Fresh(sim_rest), dict(soc=0.5, film_thickness_m=None, t_s=0.0)),
-        "ParallelCells.run": (_Fresh(par_run), dict(pack_current_A=-2.3, configs=[3, 1], dt_s=5.0)),
-        "fit_markov_chain": (bc.fit_markov_chain, dict(p_stop=0.02, pseudocount=0.0, dt_s=1.0)),
-        "sample_cycles": (bc.sample_cycles, dict(chain=chain, n=2, seed=1, max_duration_s=300.0)),
-        "FilmMap": (FilmMap, dict(soc=soc, current_A=cur, rate_m_s=np.full((5, 5), 1e-13))),
-        "SwitchedCells": (SwitchedCells, dict(cell=ecm, film_map=fmap, n_cells=2, dt_s=60.0, soc_target=0.95)),
-        "DDPSolver": (DDPSolver, dict(pack=pack, axes=soc_grid(0.05))),
-        "DDPSolver.solve": (_Fresh(lambda: DDPSolver(pack, soc_grid(0.05)).solve), dict(pack_current_A=np.full(4, -2.3))),
-        "SDPSolver.solve": (_Fresh(lambda: solver.solve), dict(stage_cost=sd["stage_cost"], max_iter=50)),
-        "Powertrain.transition": (_Fresh(lambda: pt.transition), dict(states=np.array([[100.0, 10.0, 0.6, 0.0]]),
-                                                              controls=np.array([[50.0, -10.0]]))),
-        "build_admissible": (build_admissible, dict(pt=pt, state_axes=default_state_grid(pt, 3),
-                                                    control_axes=default_control_grid(pt, 3))),
-        "ida_check.solve": (ida_check.solve, dict(t=np.array([1.0, 2.0]), k1=0.8, k2=0.3, y0=1.0, rtol=1e-6)),
-    }
-
-
-class _Fresh:
-    """A factory of the callable to fuzz (a bound method of a fresh object), so no case sees another's state."""
-
-    def __init__(self, make):
-        self.make = make
-
-    def __call__(self):
-        return self.make()
-
-
-def _param_names(fn) -> list:
-    """Every parameter name of a public entry point (of the bound method a _Fresh factory makes)."""
-    import inspect
-
-    f = fn() if isinstance(fn, _Fresh) else fn
-    return [p for p in inspect.signature(f).parameters if p not in ("self", "kwargs", "option_kwargs")]
-
-
-def _run_public(entries, label, mutations, capsules) -> Outcome:
-    fn, kwargs = entries[label]
-    kw = dict(kwargs)
-    for name, spec in mutations:
-        kw[name] = hostile(spec, kwargs[name], capsules)
-    snap = [(k, v.copy()) for k, v in kw.items() if isinstance(v, np.ndarray)]
-    try:
-        f = fn() if isinstance(fn, _Fresh) else fn
-        f(**kw)
-        out = Outcome("ok")
-    except BaseException as exc:  # noqa: BLE001
-        out = Outcome("raised", type(exc).__name__, str(exc)[:500])
-    for k, before in snap:
-        if not _same(kw[k], before):
-            return Outcome("mutated", out.exc, out.message, f"{k} changed")
-    return out
-
-
 def _serve(conn):
     import battctl  # noqa: F401  (the signal handlers and threads as in the parent)
 
@@ -429,6 +313,8 @@ def _serve(conn):
             handles[id(calls["phev_run"][5])] = calls["phev_run"][5]   # the DFN plant's simulator
         for h in handles.values():
             states.append((getattr(_core, setter), h, getattr(_core, getter)(h)))
+    from fuzz_public import _param_names, _run_public, public_calls
+
     public = public_calls()
     conn.send(("ready", ({n: len(a) for n, a in calls.items()}, {k: (list(v[1]), _param_names(v[0]))
                                                                   for k, v in public.items()})))

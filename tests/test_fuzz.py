@@ -15,6 +15,7 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 import fuzz_harness as F  # noqa: E402
+from fuzz_public import PUBLIC_LABELS  # noqa: E402
 
 FULL = os.environ.get("BATTCTL_FUZZ") == "full"
 
@@ -72,7 +73,7 @@ def test_double_hostile_arguments(runner, target):
     case()
 
 
-@pytest.mark.parametrize("label", sorted(F.PUBLIC_LABELS))
+@pytest.mark.parametrize("label", sorted(PUBLIC_LABELS))
 def test_public_entry_point_survives_hostile_keywords(runner, label):
     """Each keyword of each public entry point replaced by each hostile value: a result, or a documented
     exception that names the keyword."""
