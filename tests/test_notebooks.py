@@ -1,6 +1,8 @@
 """Executes every chapter notebook in quick mode (BATTCTL_QUICK=1: coarse grids, short horizons).
 
-Each notebook must run without an error cell and print the lines that carry its results.
+Each notebook must run without an error cell, print the lines that carry its results, and pass the value
+checks of tests/notebook_checks.py on them (independent references such as EPA's distances, and the
+consistency of numbers reported twice).
 """
 from __future__ import annotations
 
@@ -44,6 +46,10 @@ def test_notebook_runs_in_quick_mode(name, monkeypatch, tmp_path):
     text = "".join(o.get("text", "") for o in outs)
     for needle in CASES[name]:
         assert needle in text, f"{name}: {needle!r} not printed"
+    # and what the lines say must hold (tests/notebook_checks.py)
+    from notebook_checks import CHECKS
+
+    CHECKS[name](text)
 
 
 def test_every_notebook_is_tested():
