@@ -11,7 +11,9 @@ from fuzz_harness import Outcome, _same, hostile
 PUBLIC_LABELS = ("GridInterpolator", "interpn", "DFNOptions", "Mesh", "simulate", "CC", "Profile", "Simulator.step",
                  "Simulator.rest_at", "ParallelCells.run", "fit_markov_chain", "sample_cycles", "FilmMap",
                  "SwitchedCells", "DDPSolver", "DDPSolver.solve", "SDPSolver.solve", "Powertrain.transition",
-                 "build_admissible", "ida_check.solve")
+                 "build_admissible", "ida_check.solve", "CV", "CP", "Rest", "ocv", "ocp_neg", "stoichiometry",
+                 "make_cycle", "power_demand_W", "Pack", "pack_for_energy", "CostSpec", "PHEVGrid", "SDPOptions",
+                 "simulate_schedule", "soc_grid", "current_curvature", "FilmMap.rate")
 
 
 def public_calls() -> dict:
@@ -24,7 +26,11 @@ def public_calls() -> dict:
     from battctl import cycles as bc
     from battctl import ida_check
     from battctl.aging.film_map import FilmMap
-    from battctl.cell import CC, DFN, Profile, simulate
+    from battctl.cell import CC, CP, CV, DFN, Profile, Rest, ocp_neg, ocv, simulate, stoichiometry
+    from battctl.dp import SDPOptions
+    from battctl.pack import Pack, pack_for_energy
+    from battctl.phev import CostSpec, PHEVGrid
+    from battctl.switching import current_curvature, simulate_schedule
     from battctl.cell.options import DFNOptions, Mesh
     from battctl.cell.parallel import ParallelCells
     from battctl.dp import SDPSolver
@@ -84,6 +90,25 @@ def public_calls() -> dict:
         "build_admissible": (build_admissible, dict(pt=pt, state_axes=default_state_grid(pt, 3),
                                                     control_axes=default_control_grid(pt, 3))),
         "ida_check.solve": (ida_check.solve, dict(t=np.array([1.0, 2.0]), k1=0.8, k2=0.3, y0=1.0, rtol=1e-6)),
+        "CV": (CV, dict(voltage_V=3.5, until_current_A=0.1, duration_s=10.0)),
+        "CP": (CP, dict(power_W=5.0, until_voltage_V=3.0, until_soc=0.2, duration_s=10.0)),
+        "Rest": (Rest, dict(duration_s=10.0)),
+        "ocv": (ocv, dict(soc=np.array([0.2, 0.5]), cell=model.cell)),
+        "ocp_neg": (ocp_neg, dict(x=np.array([0.2, 0.5]))),
+        "stoichiometry": (stoichiometry, dict(soc=np.array([0.2, 0.5]), cell=model.cell)),
+        "make_cycle": (bc.make_cycle, dict(time_s=np.arange(5.0), speed_m_s=np.array([0.0, 1, 2, 1, 0]), name="x",
+                                           dt_s=1.0)),
+        "power_demand_W": (bc.power_demand_W, dict(speed_m_s=np.array([1.0, 5.0]), acceleration_m_s2=np.zeros(2))),
+        "Pack": (Pack, dict(n_series=110.0, n_parallel=6.0)),
+        "pack_for_energy": (pack_for_energy, dict(energy_kWh=5.0, n_series=110.0)),
+        "CostSpec": (CostSpec, dict(kind="blended", beta=0.8, alpha=1.0, alpha_soc=10.0, soc_min=0.25)),
+        "PHEVGrid": (PHEVGrid, dict(n_omega_e=5, n_v=5, n_soc=5, n_a=5, a_max_m_s2=2.5)),
+        "SDPOptions": (SDPOptions, dict(method="mpi", cost_tol=0.01, max_iter=10)),
+        "simulate_schedule": (simulate_schedule, dict(pack=pack, soc0=[0.2, 0.3], pack_current_A=np.full(3, -2.3),
+                                                      configs=np.array([3, 1, 2]))),
+        "soc_grid": (soc_grid, dict(step=0.05, lo=0.0, hi=1.0)),
+        "current_curvature": (current_curvature, dict(fmap=fmap, soc=np.array([0.2, 0.5]), current_A=[-2.3])),
+        "FilmMap.rate": (_Fresh(lambda: fmap.rate), dict(soc=np.array([0.2, 0.5]), current_A=np.array([-1.0, 1.0]))),
     }
 
 

@@ -20,6 +20,16 @@ from .._validate import as_array
 from ..interp import GridInterpolator
 
 
+
+def _points(soc, current_A) -> tuple[np.ndarray, np.ndarray]:
+    """(soc, current_A) as broadcast float arrays; a NaN, inf or non-number names its argument."""
+    s = np.asarray(as_array(soc, "soc")).reshape(np.shape(soc))
+    c = np.asarray(as_array(current_A, "current_A")).reshape(np.shape(current_A))
+    try:
+        return np.broadcast_arrays(s, c)
+    except ValueError:
+        raise ValueError(f"soc, current_A: shapes {s.shape} and {c.shape} do not broadcast") from None
+
 @dataclass(frozen=True, eq=False)  # holds arrays: identity semantics
 class FilmMap:
     """Tabulated film growth rate.
@@ -66,7 +76,7 @@ class FilmMap:
 
     def rate(self, soc, current_A) -> np.ndarray:
         """Film growth rate [m/s] at (soc, current_A); NaN outside the table."""
-        soc, cur = np.broadcast_arrays(np.asarray(soc, dtype=float), np.asarray(current_A, dtype=float))
+        soc, cur = _points(soc, current_A)
         return self._interp(np.stack([soc, cur], axis=-1))
 
     def gradient(self, soc, current_A) -> tuple[np.ndarray, np.ndarray]:
@@ -76,7 +86,7 @@ class FilmMap:
         the grid span, one-sided at the table edges; on a cell face, where the bilinear
         interpolant's gradient jumps, this is the mean of the two sides.  NaN outside the table.
         """
-        soc, cur = np.broadcast_arrays(np.asarray(soc, dtype=float), np.asarray(current_A, dtype=float))
+        soc, cur = _points(soc, current_A)
         out = []
         for k, (grid, x) in enumerate(((self.soc, soc), (self.current_A, cur))):
             h = 1e-6 * (grid[-1] - grid[0])

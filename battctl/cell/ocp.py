@@ -13,7 +13,7 @@ from ..params import CellParameters
 
 def ocp_neg(x) -> np.ndarray:
     """Graphite open-circuit potential [V] at stoichiometry ``x`` (clamped to [1e-6, 1])."""
-    x = np.clip(np.asarray(x, dtype=float), 1e-6, 1.0)
+    x = np.clip(as_array(x, "x").reshape(np.shape(x)), 1e-6, 1.0)
     sx = np.sqrt(x)
     return (0.7222 + 0.1387 * x + 0.029 * sx - 0.0172 / x + 0.0019 / (x * sx) + 0.2808 * np.exp(0.9 - 15.0 * x)
             - 0.7984 * np.exp(0.4465 * x - 0.4108))
@@ -21,7 +21,7 @@ def ocp_neg(x) -> np.ndarray:
 
 def ocp_pos(y) -> np.ndarray:
     """LiFePO4 open-circuit potential [V] at stoichiometry ``y``."""
-    y = np.asarray(y, dtype=float)
+    y = as_array(y, "y").reshape(np.shape(y))
     return 3.4077 - 0.020269 * y + 0.5 * np.exp(-150.0 * y) - 0.9 * np.exp(-30.0 * (1.0 - y))
 
 
@@ -35,6 +35,8 @@ def kappa_e(c, T) -> np.ndarray:
 
 def stoichiometry(soc, cell: CellParameters) -> tuple[np.ndarray, np.ndarray]:
     """Electrode stoichiometries (theta_n, theta_p) at cell SOC ``soc`` (thesis definition, no lithium lost)."""
+    if not isinstance(cell, CellParameters):
+        raise TypeError(f"cell: expected CellParameters, got {type(cell).__name__}")
     s = as_array(soc, "soc").reshape(np.shape(soc))
     tn = cell.theta_neg_0pct + s * (cell.theta_neg_100pct - cell.theta_neg_0pct)
     tp = cell.theta_pos_0pct + s * (cell.theta_pos_100pct - cell.theta_pos_0pct)

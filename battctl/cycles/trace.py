@@ -194,7 +194,7 @@ def make_cycle(time_s, speed_m_s, name: str = "cycle", *, dt_s: float = 1.0, max
     """
     if not isinstance(name, str):
         raise TypeError(f"name: expected a str, got {type(name).__name__}")
-    dt_s = as_float(dt_s, "dt_s", lo=0.0, lo_open=True)
+    dt_s = as_float(dt_s, "dt_s", lo=1e-3, hi=3600.0)
     max_gap_s = as_float(max_gap_s, "max_gap_s", lo=0.0)
     neg_tol_m_s = as_float(neg_tol_m_s, "neg_tol_m_s", lo=0.0)
     t = as_array(time_s, "time_s", ndim=1, min_size=2)

@@ -82,7 +82,7 @@ class SDPOptions:
     progress: bool = True
 
     def __post_init__(self) -> None:
-        if self.method not in _METHODS:
+        if not isinstance(self.method, str) or self.method not in _METHODS:
             raise ValueError(f"method: expected one of {_METHODS}, got {self.method!r}")
         for name in ("cost_tol", "control_tol", "eval_tol"):
             as_float(getattr(self, name), name, lo=0.0)

@@ -179,6 +179,7 @@ def pack_for_energy(energy_kWh: float, ecm: CellECM | None = None, n_series: flo
     The cell count is Table 3.1's (660 for 5 kWh, Table 2.3); ``n_p = cells / n_series``.
     """
     e = as_float(energy_kWh, "energy_kWh", lo=0.0, lo_open=True)
+    n_series = as_float(n_series, "n_series", lo=1.0)
     if e == 5.0:
         cells = 660
     elif e in TABLE_3_1:

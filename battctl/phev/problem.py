@@ -190,7 +190,7 @@ class CostSpec:
     cd_relative: bool = True
 
     def __post_init__(self) -> None:
-        if self.kind not in ("blended", "cdcs"):
+        if not isinstance(self.kind, str) or self.kind not in ("blended", "cdcs"):
             raise ValueError(f"kind: expected 'blended' or 'cdcs', got {self.kind!r}")
         if self.health not in (None, "ah", "film"):
             raise ValueError(f"health: expected None, 'ah' or 'film', got {self.health!r}")

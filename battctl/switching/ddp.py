@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import _core
 from .._threads import get_num_threads
-from .._validate import as_array
+from .._validate import as_array, as_float
 from ..errors import Interrupted
 from .model import NM, SwitchedCells, Trajectory, simulate_schedule
 
@@ -28,6 +28,11 @@ NO_CONFIG = 255
 
 def soc_grid(step: float = 0.002, lo: float = 0.0, hi: float = 1.0) -> np.ndarray:
     """Uniform SOC axis from ``lo`` to ``hi`` with spacing ``step`` (thesis: fine grid)."""
+    lo = as_float(lo, "lo", lo=0.0, hi=1.0)
+    hi = as_float(hi, "hi", lo=0.0, hi=1.0)
+    step = as_float(step, "step", lo=1e-6, hi=1.0)
+    if not hi > lo:
+        raise ValueError(f"hi: must exceed lo, got [{lo}, {hi}]")
     n = int(round((hi - lo) / step)) + 1
     if n < 2 or not np.isclose(lo + (n - 1) * step, hi, atol=1e-9):
         raise ValueError(f"step: {step} does not divide [{lo}, {hi}]")

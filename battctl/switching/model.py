@@ -233,6 +233,8 @@ def simulate_schedule(pack: SwitchedCells, soc0: Sequence[float], pack_current_A
     """
     i0 = as_array(pack_current_A, "pack_current_A", ndim=1, min_size=1)
     K = len(i0)
+    if not isinstance(pack, SwitchedCells):
+        raise TypeError(f"pack: expected SwitchedCells, got {type(pack).__name__}")
     z = as_array(soc0, "soc0", shape=(pack.n_cells,), lo=0.0, hi=1.0).copy()
     if (configs is None) == (policy is None):
         raise ValueError("configs, policy: give exactly one of them")
