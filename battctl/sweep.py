@@ -161,7 +161,18 @@ def sweep(fn: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence], *,
     import xarray as xr
     from tqdm.auto import tqdm
 
-    if on_error not in ("record", "raise"):
+    if not callable(fn):
+        raise TypeError(f"fn: expected a callable, got {type(fn).__name__}")
+    if isinstance(executor, str):
+        if executor not in ("process", "serial"):
+            raise ValueError(f"executor: expected 'process' or 'serial' (or an executor), got {executor!r}")
+    elif not isinstance(executor, cf.Executor) and not (type(executor).__name__ == "Client"
+                                                        and hasattr(executor, "submit")):
+        raise TypeError("executor: expected 'process', 'serial', a concurrent.futures.Executor or a "
+                        f"distributed.Client, got {type(executor).__name__}")
+    if not isinstance(progress, (bool, np.bool_)):
+        raise TypeError(f"progress: expected a bool, got {type(progress).__name__}")
+    if not isinstance(on_error, str) or on_error not in ("record", "raise"):
         raise ValueError(f"on_error: expected 'record' or 'raise', got {on_error!r}")
     if timeout_s is not None and not (isinstance(timeout_s, (int, float)) and timeout_s > 0):
         raise ValueError(f"timeout_s: expected a positive number of seconds or None, got {timeout_s!r}")
@@ -172,7 +183,12 @@ def sweep(fn: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence], *,
     if not isinstance(grid, Mapping) or not grid:
         raise ValueError("grid: expected a non-empty mapping of dimension names to value lists")
     names = list(grid)
-    values = [list(grid[n]) for n in names]
+    values = []
+    for n in names:
+        v = grid[n]
+        if isinstance(v, (str, bytes, Mapping)) or not hasattr(v, "__iter__"):
+            raise TypeError(f"grid[{n!r}]: expected a sequence of values, got {type(v).__name__}")
+        values.append(list(v))
     for n, v in zip(names, values):
         if not v:
             raise ValueError(f"grid[{n!r}]: no values")

@@ -13,7 +13,8 @@ PUBLIC_LABELS = ("GridInterpolator", "interpn", "DFNOptions", "Mesh", "simulate"
                  "SwitchedCells", "DDPSolver", "DDPSolver.solve", "SDPSolver.solve", "Powertrain.transition",
                  "build_admissible", "ida_check.solve", "CV", "CP", "Rest", "ocv", "ocp_neg", "stoichiometry",
                  "make_cycle", "power_demand_W", "Pack", "pack_for_energy", "CostSpec", "PHEVGrid", "SDPOptions",
-                 "simulate_schedule", "soc_grid", "current_curvature", "FilmMap.rate")
+                 "simulate_schedule", "soc_grid", "current_curvature", "FilmMap.rate", "build_problem", "evaluate",
+                 "Ch4Options", "sweep")
 
 
 def public_calls() -> dict:
@@ -30,7 +31,11 @@ def public_calls() -> dict:
     from battctl.dp import SDPOptions
     from battctl.pack import Pack, pack_for_energy
     from battctl.phev import CostSpec, PHEVGrid
+    from battctl.phev import build_problem
+    from battctl.phev.evaluate import evaluate
+    from battctl.sweep import sweep
     from battctl.switching import current_curvature, simulate_schedule
+    from battctl.switching.ch4 import Ch4Options
     from battctl.cell.options import DFNOptions, Mesh
     from battctl.cell.parallel import ParallelCells
     from battctl.dp import SDPSolver
@@ -41,6 +46,9 @@ def public_calls() -> dict:
     from battctl.vehicle.admissible import build_admissible, default_control_grid, default_state_grid
 
     battctl.set_num_threads(1)
+    prob = build_problem(grid=PHEVGrid.coarse())
+    pol, _ = prob.solve(CostSpec("blended"))
+    lib = bc.sample_cycles(bc.fit_markov_chain(p_stop=0.02), 2, seed=3, max_duration_s=120)
     g = [np.linspace(0, 1, 4)] * 2
     vals = np.arange(16.0).reshape(4, 4)
     mesh = Mesh(4, 3, 4, 4, 4)
@@ -109,7 +117,16 @@ def public_calls() -> dict:
         "soc_grid": (soc_grid, dict(step=0.05, lo=0.0, hi=1.0)),
         "current_curvature": (current_curvature, dict(fmap=fmap, soc=np.array([0.2, 0.5]), current_A=[-2.3])),
         "FilmMap.rate": (_Fresh(lambda: fmap.rate), dict(soc=np.array([0.2, 0.5]), current_A=np.array([-1.0, 1.0]))),
+        "build_problem": (build_problem, dict(grid=PHEVGrid.coarse(), p_stop=0.0055, seed=0)),
+        "evaluate": (evaluate, dict(problem=prob, policy=pol, library=lib, plant="ecm", progress=False)),
+        "Ch4Options": (Ch4Options, dict(soc_step=1 / 360, horizon_steps=450, dt_s=20.0, c_rate=1.0, family=2)),
+        "sweep": (sweep, dict(fn=_square, grid={"a": [1.0, 2.0]}, executor="serial", progress=False)),
     }
+
+
+def _square(a: float) -> dict:
+    """The function `sweep` is fuzzed with (module level: picklable)."""
+    return {"sq": a * a}
 
 
 class _Fresh:

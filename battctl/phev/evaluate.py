@@ -240,8 +240,10 @@ def evaluate(problem: PHEVProblem, policy, library, *, plant: str = "ecm", dfn=N
 
     if not isinstance(problem, PHEVProblem):
         raise TypeError(f"problem: expected PHEVProblem, got {type(problem).__name__}")
-    if plant not in ("ecm", "dfn"):
+    if not isinstance(plant, str) or plant not in ("ecm", "dfn"):
         raise ValueError(f"plant: expected 'ecm' or 'dfn', got {plant!r}")
+    if not isinstance(progress, (bool, np.bool_)):
+        raise TypeError(f"progress: expected a bool, got {type(progress).__name__}")
     ctrl = policy if isinstance(policy, PolicyController) else PolicyController(
         problem, policy, mode=mode, candidates=candidates, spec=spec, film_map=film_map)
     if ctrl.problem is not problem:

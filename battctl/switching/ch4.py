@@ -114,7 +114,7 @@ class Ch4Options:
     progress: bool = False
 
     def __post_init__(self) -> None:
-        soc_grid(as_float(self.soc_step, "soc_step", lo=0.0, lo_open=True, hi=0.1))
+        soc_grid(as_float(self.soc_step, "soc_step", lo=1e-6, hi=0.1))
         as_positive_int(self.horizon_steps, "horizon_steps")
         as_float(self.dt_s, "dt_s", lo=0.0, lo_open=True)
         as_float(self.c_rate, "c_rate", lo=0.0, lo_open=True, hi=5.0)
