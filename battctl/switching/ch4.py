@@ -71,6 +71,18 @@ SCHEMES = ("standard", "ddp", "heuristic")
 THESIS_FILM_FACTOR = 1e9
 
 
+
+def delay_share(standard: float, ddp: float, delayed: float) -> float:
+    """Share [%] of the DDP's film saving that delaying the standard charge alone gives (NaN: no saving)."""
+    gain = standard - ddp
+    return 100.0 * (standard - delayed) / gain if gain > 0 else float("nan")
+
+
+def soc_gap(trajectory) -> float:
+    """Largest SOC difference between the cells along a trajectory."""
+    z = trajectory.soc
+    return float(np.max(z.max(axis=1) - z.min(axis=1)))
+
 @dataclass(frozen=True)
 class Ch4Options:
     """Sizes of the Chapter 4 experiments (validated).  Defaults are the thesis's sizes.
@@ -271,14 +283,12 @@ class Table41:
     def delay_share_pct(self) -> float:
         """Share of the DDP reduction obtained by delaying the standard charge alone [%]."""
         c = self.control_ohm_m2
-        gain = c["standard"] - c["ddp"]
-        return 100.0 * (c["standard"] - self.delayed_ohm_m2) / gain if gain > 0 else float("nan")
+        return delay_share(c["standard"], c["ddp"], self.delayed_ohm_m2)
 
     @property
     def max_soc_gap(self) -> float:
         """Largest SOC difference between the cells along the DDP trajectory."""
-        z = self.trajectories["ddp"].soc
-        return float(np.max(z.max(axis=1) - z.min(axis=1)))
+        return soc_gap(self.trajectories["ddp"])
 
     @property
     def both_closed_fraction(self) -> float:

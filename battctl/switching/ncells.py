@@ -28,7 +28,7 @@ import numpy as np
 from .._validate import as_float
 from ..cell.options import DFNOptions
 from .cases import CellCase
-from .ch4 import control_pack, delayed_standard, film_resistance_ohm_m2, run_full, standard
+from .ch4 import control_pack, delay_share, delayed_standard, film_resistance_ohm_m2, run_full, soc_gap, standard
 from .ddp import DDPSolver, soc_grid
 from .heuristic import extract_rule
 from .model import NM
@@ -105,13 +105,11 @@ class NCellResult:
     @property
     def delay_share_pct(self) -> float:
         c = self.control_ohm_m2
-        gain = c["standard"] - c["ddp"]
-        return 100.0 * (c["standard"] - c["delayed"]) / gain if gain > 0 else float("nan")
+        return delay_share(c["standard"], c["ddp"], c["delayed"])
 
     @property
     def max_soc_gap(self) -> float:
-        z = self.trajectories["ddp"].soc
-        return float(np.max(z.max(axis=1) - z.min(axis=1)))
+        return soc_gap(self.trajectories["ddp"])
 
     @property
     def mean_connected(self) -> float:
