@@ -11,6 +11,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional
 
+from .header import collect, lines, pinned
+
 
 @dataclass
 class Case:
@@ -39,6 +41,13 @@ class Case:
     ref_warmup : bool
         Warm the references up first; turn off for references that take minutes, whose
         first run is then timed too (it has no JIT or cache to warm).
+    ref_notes : dict of str to str
+        A note printed beside a reference's ratio and stored with it in --json, for references
+        whose ratio is not one of equal problems (``"different cell"``).
+    run : callable, optional
+        ``run(case, repeats, threads, out) -> dict``: a case that is not one timing of ``ours``
+        against its references (a sweep) times and prints itself; ``setup``, ``ours`` and
+        ``references`` are then the sweep's own.
     """
 
     name: str
@@ -51,6 +60,8 @@ class Case:
     repeats: int = 5
     ref_repeats: Optional[int] = None
     ref_warmup: bool = True
+    ref_notes: dict = field(default_factory=dict)
+    run: Optional[Callable[..., dict]] = None
 
 
 def discover() -> dict[str, Case]:
@@ -66,20 +77,45 @@ def discover() -> dict[str, Case]:
     return cases
 
 
-def _time(fn: Callable[[dict], Any], inputs: dict, repeats: int, warmup: bool = True
-          ) -> tuple[float, list[float], Any]:
-    result = fn(inputs) if warmup else None  # warm-up (and the result to check)
+def time_calls(fn: Callable[[dict], Any], inputs: dict, repeats: int, warmup: bool = True,
+               threads: int = 1) -> tuple[float, list[float], Any]:
+    """Median time of ``fn(inputs)`` over ``repeats`` calls, each with the thread pools pinned.
+
+    Parameters
+    ----------
+    fn : callable
+        The implementation to time.
+    inputs : dict
+        Its argument (from the case's set-up).
+    repeats : int
+        Timed calls.
+    warmup : bool
+        Call once untimed first (its result is the one returned).
+    threads : int
+        BLAS/OpenMP pool limit in force during every call (:func:`battctl.bench.header.pinned`).
+
+    Returns
+    -------
+    (float, list of float, object)
+        Median [s], all times [s], and the first call's result.
+    """
+    result = None
+    if warmup:
+        with pinned(threads):
+            result = fn(inputs)  # warm-up (and the result to check)
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn(inputs)
-        times.append(time.perf_counter() - t0)
+        with pinned(threads):  # per call: pools a reference loaded on its first call are limited too
+            t0 = time.perf_counter()
+            out = fn(inputs)
+            times.append(time.perf_counter() - t0)
         if result is None:
             result = out
     return statistics.median(times), times, result
 
 
-def _fmt(seconds: float) -> str:
+def fmt_time(seconds: float) -> str:
+    """A duration in the runner's fixed-width style (s, ms or us)."""
     if seconds >= 1:
         return f"{seconds:8.3f} s "
     if seconds >= 1e-3:
@@ -87,31 +123,58 @@ def _fmt(seconds: float) -> str:
     return f"{seconds * 1e6:8.1f} us"
 
 
-def run_case(case: Case, repeats: Optional[int] = None, out=None) -> dict:
-    """Time one case and print its rows; returns a dict of medians and ratios."""
+def run_case(case: Case, repeats: Optional[int] = None, out=None, threads: Optional[int] = None) -> dict:
+    """Time one case and print its rows.
+
+    Parameters
+    ----------
+    case : Case
+        The case.
+    repeats : int, optional
+        Timed repeats (default: the case's own).
+    out : file, optional
+        Where the rows go (default: ``sys.stdout``).
+    threads : int, optional
+        Pool limit of every timed call (default: battctl's kernel thread count).
+
+    Returns
+    -------
+    dict
+        Medians, times, ratios, the pool limit and the agreement line.
+    """
     out = sys.stdout if out is None else out  # looked up per call (a default would bind it at import)
+    if threads is None:
+        from battctl import get_num_threads
+
+        threads = get_num_threads()
+    if case.run is not None:
+        return case.run(case, repeats, threads, out)
     inputs = case.setup()
     n = repeats or case.repeats
-    med, times, ours_res = _time(case.ours, inputs, n)
-    row = {"case": case.name, "description": case.description, "target": case.target,
+    med, times, ours_res = time_calls(case.ours, inputs, n, threads=threads)
+    row = {"case": case.name, "description": case.description, "target": case.target, "threads": threads,
            "ours_median_s": med, "ours_times_s": times, "references": {}}
     print(f"\n[{case.name}] {case.description}", file=out)
     if case.target:
         print(f"  target: {case.target}", file=out)
-    print(f"  {'battctl':<34s} median {_fmt(med)}   (n={n})", file=out)
+    print(f"  {'battctl':<34s} median {fmt_time(med)}   (n={n})", file=out)
     ref_results = {}
     for rname, rfn in case.references.items():
         try:
             rn = case.ref_repeats or n
-            rmed, rtimes, rres = _time(rfn, inputs, rn, case.ref_warmup)
+            rmed, rtimes, rres = time_calls(rfn, inputs, rn, case.ref_warmup, threads)
         except ImportError as exc:
             print(f"  {rname:<34s} skipped: {exc}", file=out)
             row["references"][rname] = {"skipped": str(exc)}
             continue
         ref_results[rname] = rres
         ratio = rmed / med if med > 0 else float("inf")
-        print(f"  {rname:<34s} median {_fmt(rmed)}   ratio {ratio:8.1f}x  (n={rn})", file=out)
+        note = case.ref_notes.get(rname, "")
+        print(f"  {rname:<34s} median {fmt_time(rmed)}   ratio {ratio:8.1f}x  (n={rn})"
+              + (f"  [{note}]" if note else ""), file=out)
         row["references"][rname] = {"median_s": rmed, "times_s": rtimes, "ratio": ratio}
+        if note:
+            row["references"][rname]["note"] = note
     if case.check is not None:
         summary = case.check(ours_res, ref_results)
         print(f"  agreement: {summary}", file=out)
@@ -126,7 +189,8 @@ def main(argv: Optional[list[str]] = None) -> int:
                                  description="Time battctl kernels against reference implementations.")
     ap.add_argument("cases", nargs="*", metavar="CASE", help=f"cases to run (default: all): {', '.join(cases)}")
     ap.add_argument("--repeats", type=int, default=None, help="timed repeats per implementation")
-    ap.add_argument("--threads", type=int, default=1, help="threads inside battctl kernels (default 1: one core)")
+    ap.add_argument("--threads", type=int, default=1, help="threads inside battctl kernels and in the references' BLAS/OpenMP pools "
+                    "(default 1: one core)")
     ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     ap.add_argument("--list", action="store_true", help="list the cases and exit")
     args = ap.parse_args(argv)
@@ -140,9 +204,12 @@ def main(argv: Optional[list[str]] = None) -> int:
     from battctl import set_num_threads
 
     set_num_threads(args.threads)
-    print(f"battctl benchmark runner: {args.threads} kernel thread(s); ratio = reference median / battctl median")
-    rows = [run_case(cases[name], args.repeats) for name in (args.cases or list(cases))]
+    head = collect(args.threads)
+    print(f"battctl benchmark runner: {args.threads} thread(s); ratio = reference median / battctl median")
+    for line in lines(head):
+        print(f"  {line}")
+    rows = [run_case(cases[name], args.repeats, threads=args.threads) for name in (args.cases or list(cases))]
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(rows, fh, indent=1)
+            json.dump({"header": head, "cases": rows}, fh, indent=1)
     return 0
