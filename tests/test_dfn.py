@@ -431,12 +431,13 @@ def test_agrees_with_pybamm_dfn_on_the_same_cell():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         pybamm = pytest.importorskip("pybamm")
-        from battctl.params.pybamm_export import pybamm_parameters
+        from battctl.params.pybamm_export import pybamm_fv_discretisation, pybamm_parameters
 
         mesh = {"x_n": 10, "x_s": 10, "x_p": 10, "r_n": 10, "r_p": 10}
         solver = pybamm.IDAKLUSolver(rtol=1e-7, atol=1e-9)
-        sim = pybamm.Simulation(pybamm.lithium_ion.DFN(), parameter_values=pybamm_parameters(), var_pts=mesh,
-                                solver=solver)
+        model = pybamm.lithium_ion.DFN()  # finite volumes in the particles too, as battctl (PyBaMM >= 26: Galerkin)
+        sim = pybamm.Simulation(model, parameter_values=pybamm_parameters(), var_pts=mesh, solver=solver,
+                                **pybamm_fv_discretisation(model))
         t = np.linspace(0.0, 3500.0, 351)
         sol = sim.solve([0.0, 3500.0], t_interp=t)
         v_pb = np.asarray(sol["Voltage [V]"].entries)

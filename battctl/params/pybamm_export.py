@@ -78,3 +78,32 @@ def pybamm_parameters(cell=None):
         "Number of cells connected in series to make a battery": 1.0,
         "Number of electrodes connected in parallel to make a cell": 1.0,
     })
+
+
+def pybamm_fv_discretisation(model) -> dict:
+    """``submesh_types`` and ``spatial_methods`` for ``pybamm.Simulation``: battctl's discretisation.
+
+    battctl discretises the particles by finite volumes on a uniform mesh; PyBaMM >= 26 defaults to
+    a symmetric polynomial Galerkin method there.  "Equal mesh" needs PyBaMM's uniform
+    ``Uniform1DSubMesh`` and ``FiniteVolume`` in every particle domain (the model's other defaults
+    are kept); on older PyBaMM, whose particle default is already that, the result changes nothing.
+
+    Parameters
+    ----------
+    model : pybamm.BaseBatteryModel
+        The PyBaMM model the simulation discretises (its defaults are the starting point).
+
+    Returns
+    -------
+    dict
+        ``{"submesh_types": ..., "spatial_methods": ...}``, to pass as ``**kwargs``.
+    """
+    import pybamm
+
+    submesh = dict(model.default_submesh_types)
+    methods = dict(model.default_spatial_methods)
+    for domain in submesh:
+        if domain.endswith("particle"):  # "negative particle", "positive primary particle", ...
+            submesh[domain] = pybamm.Uniform1DSubMesh
+            methods[domain] = pybamm.FiniteVolume()
+    return {"submesh_types": submesh, "spatial_methods": methods}
