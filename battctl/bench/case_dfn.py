@@ -205,9 +205,12 @@ def _pybamm_setup(inp: dict, kind: str) -> None:
     model = pybamm.lithium_ion.DFN(options=options)
     pv = _pybamm_values(inp, pybamm)
     initial_soc = None
+    # t_eval are IDAKLU stop points: the profile's knots (instants and ramp ends), only the ends otherwise
+    t_eval = np.array([0.0, 3580.0]) if kind == "match" else np.array([0.0, 8000.0])
     if kind == "drive":
         knots = zoh_knots(inp["profile"])
         pv["Current function [A]"] = pybamm.Interpolant(*knots, pybamm.t, interpolator="linear")
+        t_eval = knots[0]
         initial_soc = None if inp["same_cell"] else 0.8
     else:
         pv["Current function [A]"] = 2.3
@@ -216,9 +219,6 @@ def _pybamm_setup(inp: dict, kind: str) -> None:
     solver = pybamm.IDAKLUSolver(rtol=inp["rtol"], atol=inp["atol"])
     sim = pybamm.Simulation(model, parameter_values=pv, var_pts=var_pts, solver=solver,
                             **pybamm_fv_discretisation(model))
-    # t_eval are IDAKLU stop points: the profile's knots (instants and ramp ends), only the ends otherwise
-    t_eval = zoh_knots(inp["profile"])[0] if kind == "drive" else (
-        np.array([0.0, 3580.0]) if kind == "match" else np.array([0.0, 8000.0]))
     t_interp = np.linspace(0.0, 3580.0, 359) if kind == "match" else (t_eval if kind == "drive" else None)
     sol = sim.solve(t_eval, initial_soc=initial_soc)  # builds, discretises, sets up, solves (cold)
     inp["pb"] = {"sim": sim, "solver": solver, "t_eval": t_eval, "t_interp": t_interp,
