@@ -44,6 +44,7 @@
 #include "vehicle/powersplit.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "core/parallel.h"
@@ -226,18 +227,17 @@ static inline double elec_power2(const bc_ps_model *m, const bc_ps_state *sp, do
     return p > 0.0 ? p / e : p * e;
 }
 
-static inline void eval_prepped(const bc_ps_model *m, const bc_ps_state *sp, const double *u, bc_ps_out *o,
-                                int want_detail)
+/* The mechanical part of a step at a prepared state: speeds, torques and the cheap flags. */
+typedef struct {
+    int cmd_on;
+    double we1, te, t1, wem, w1m, t2_req;
+    uint32_t flags;   /* the state's flags, T_e < 0, engine and M/G1 speed, M/G2 torque */
+} ps_kin;
+
+/* The mechanics of eval_prepped for a valid state and finite controls (no table look-ups). */
+static inline void kinematics(const bc_ps_model *m, const bc_ps_state *sp, double te_cmd, double t1_cmd, ps_kin *k)
 {
     const bc_ps_scalars *P = &m->p;
-    const double te_cmd = u[0], t1_cmd = u[1];
-    if (sp->bad || !isfinite(te_cmd) || !isfinite(t1_cmd)) {
-        o->flags = BC_PS_INVALID;
-        o->next[0] = o->next[1] = o->next[2] = NAN;
-        o->fuel = o->pbatt = o->icell = o->vcell = NAN;
-        for (int k = 0; k < BC_PS_NDETAIL; ++k) o->detail[k] = NAN;
-        return;
-    }
     const bc_ps_derived *D = &m->d;
     const double dt = P->dt, i1 = P->inertia_mg1;
     const double je = D->je, c2 = D->c2, rs_s = D->rs_s, r_s = D->r_s;
@@ -261,17 +261,53 @@ static inline void eval_prepped(const bc_ps_model *m, const bc_ps_state *sp, con
     const double dw1 = rs_s * dwe - r_s * sp->dw2;
     const double w1n = rs_s * we1 - r_s * sp->w2n;
     const double F = (i1 * dw1 - t1) * D->inv_s;
-    const double wem = 0.5 * (sp->we + we1), w1m = 0.5 * (sp->w1 + w1n), w2m = sp->w2m;
     const double t2_req = sp->t2_req_ext - P->ring * F;
 
     if (cmd_on && (we1 < P->idle * (1.0 - REL_EPS) || we1 > P->we_max * (1.0 + REL_EPS)))
         flags |= BC_PS_ENGINE_SPEED;
     if (fabs(w1n) > P->w1_max * (1.0 + REL_EPS)) flags |= BC_PS_MG1_SPEED;
+    if (t2_req > sp->t2max * (1.0 + REL_EPS)) flags |= BC_PS_MG2_TORQUE;
+    k->cmd_on = cmd_on;
+    k->we1 = we1;
+    k->te = te;
+    k->t1 = t1;
+    k->wem = 0.5 * (sp->we + we1);
+    k->w1m = 0.5 * (sp->w1 + w1n);
+    k->t2_req = t2_req;
+    k->flags = flags;
+}
+
+/*
+ * f at a prepared state.  `stop`: flag bits after which the caller needs nothing more (the mask
+ * pass gives its reject set; everyone else 0, a literal, so the tests below compile away).  When
+ * one of them is raised, only o->flags is set -- with the bits known so far, which already decide
+ * the pair -- and the rest of the step (efficiency tables, the pack) is skipped.
+ */
+static inline void eval_prepped(const bc_ps_model *m, const bc_ps_state *sp, const double *u, bc_ps_out *o,
+                                int want_detail, const uint32_t stop)
+{
+    const bc_ps_scalars *P = &m->p;
+    const double te_cmd = u[0], t1_cmd = u[1];
+    if (sp->bad || !isfinite(te_cmd) || !isfinite(t1_cmd)) {
+        o->flags = BC_PS_INVALID;
+        o->next[0] = o->next[1] = o->next[2] = NAN;
+        o->fuel = o->pbatt = o->icell = o->vcell = NAN;
+        for (int k = 0; k < BC_PS_NDETAIL; ++k) o->detail[k] = NAN;
+        return;
+    }
+    const bc_ps_derived *D = &m->d;
+    const double dt = P->dt;
+    ps_kin k;
+    kinematics(m, sp, te_cmd, t1_cmd, &k);
+    const int cmd_on = k.cmd_on;
+    const double we1 = k.we1, te = k.te, t1 = k.t1, wem = k.wem, w1m = k.w1m, w2m = sp->w2m, t2_req = k.t2_req;
+    const double t2max = sp->t2max;
+    uint32_t flags = k.flags;
+    if (flags & stop) goto decided;
     if (cmd_on && te > bc_tab1_eval(&m->te_max, wem > P->idle ? wem : P->idle) * (1.0 + REL_EPS))
         flags |= BC_PS_ENGINE_TORQUE;
     if (fabs(t1) > bc_tab1_eval(&m->t1_max, fabs(w1m)) * (1.0 + REL_EPS)) flags |= BC_PS_MG1_TORQUE;
-    const double t2max = sp->t2max;
-    if (t2_req > t2max * (1.0 + REL_EPS)) flags |= BC_PS_MG2_TORQUE;
+    if (flags & stop) goto decided;
 
     const double p1 = elec_power(&m->eta1, w1m, t1);
     double t2 = t2_req;   /* saturated both ways: below, hydraulic braking; above, unmet traction (flagged) */
@@ -302,6 +338,7 @@ static inline void eval_prepped(const bc_ps_model *m, const bc_ps_state *sp, con
     if (!po.power_ok) flags |= BC_PS_BATTERY_POWER;
     if (!po.voltage_ok) flags |= BC_PS_CELL_VOLTAGE;
     if (!po.current_ok) flags |= BC_PS_CELL_CURRENT;
+    if (flags & stop) goto decided;
 
     o->next[0] = we1;
     o->next[1] = sp->v1;
@@ -321,13 +358,16 @@ static inline void eval_prepped(const bc_ps_model *m, const bc_ps_state *sp, con
         o->detail[BC_PS_D_W2] = w2m;
         o->detail[BC_PS_D_OCV] = po.ocv;
     }
+    return;
+decided:
+    o->flags = flags;
 }
 
 static inline void eval_pair(const bc_ps_model *m, const double *x, const double *u, bc_ps_out *o, int want_detail)
 {
     bc_ps_state sp;
     prep_state(m, x, &sp, 0);
-    eval_prepped(m, &sp, u, o, want_detail);
+    eval_prepped(m, &sp, u, o, want_detail, 0);
 }
 
 void bc_ps_prepare(const bc_ps_model *m, const double *x, bc_ps_state *sp, int want_row)
@@ -337,7 +377,7 @@ void bc_ps_prepare(const bc_ps_model *m, const double *x, bc_ps_state *sp, int w
 
 void bc_ps_eval(const bc_ps_model *m, const bc_ps_state *sp, const double *u, bc_ps_out *o, int want_detail)
 {
-    eval_prepped(m, sp, u, o, want_detail);
+    eval_prepped(m, sp, u, o, want_detail, 0);
 }
 
 int bc_ps_admissible(const bc_ps_model *m, const bc_ps_state *sp, const bc_ps_out *o, uint32_t reject)
@@ -392,7 +432,8 @@ typedef struct {
     const int64_t *indptr;
     int32_t *ctrl;
     double *next, *fuel, *pbatt, *icell;
-    bc_cancel *cancel;   /* polled every 256 states */
+    bc_cancel *cancel;   /* polled at every 256th state */
+    const double *te_t1; /* mask pass: per control, T_e + (R+S)/S T_MG1 (the state-free part of domega_e) */
 } grid_ctx;
 
 /* Controls u and its predecessor give the same f when T_MG1 is ignored (see eval_prepped). */
@@ -409,27 +450,91 @@ static inline int admissible(const grid_ctx *c, const double *x, const bc_ps_out
     return 1;
 }
 
+#define MASK_BLOCK 256   /* controls screened at once by the mask pass */
+
+/*
+ * Screen a block of controls at a running engine: the mechanics of kinematics() for the firing
+ * pairs (T_e > 0), written as straight-line arithmetic over the block (no table look-ups, no
+ * data-dependent branches, so it vectorises) with the same operations in the same order -- so
+ * the speeds, the M/G2 torque and the flags they raise are those of kinematics() bit for bit.
+ * keep[j] = 0 where one of `reject`'s bits is certain; pairs that do not fire are kept (the full
+ * step decides them).
+ */
+static inline void screen_firing(const bc_ps_model *m, const bc_ps_state *sp, const double *u, const double *te_t1,
+                                 int nb, uint32_t reject, uint8_t *keep)
+{
+    const bc_ps_scalars *P = &m->p;
+    const bc_ps_derived *D = &m->d;
+    const double c2dw2 = D->c2 * sp->dw2, inv_je = D->inv_je, dt = P->dt, rs_s = D->rs_s, r_s = D->r_s;
+    const double rdw2 = r_s * sp->dw2, rw2n = r_s * sp->w2n, i1 = P->inertia_mg1, inv_s = D->inv_s;
+    const double ring = P->ring, t2ext = sp->t2_req_ext, we = sp->we;
+    const double we_lo = P->idle * (1.0 - REL_EPS), we_hi = P->we_max * (1.0 + REL_EPS);
+    const double w1_hi = P->w1_max * (1.0 + REL_EPS), t2_hi = sp->t2max * (1.0 + REL_EPS);
+    const int rej_we = (reject & BC_PS_ENGINE_SPEED) != 0, rej_w1 = (reject & BC_PS_MG1_SPEED) != 0;
+    const int rej_t2 = (reject & BC_PS_MG2_TORQUE) != 0;
+    for (int j = 0; j < nb; ++j) {
+        const double te = u[2 * j], t1 = u[2 * j + 1];
+        const double dwe = (te_t1[j] + c2dw2) * inv_je;
+        const double we1 = we + dwe * dt;
+        const double dw1 = rs_s * dwe - rdw2;
+        const double w1n = rs_s * we1 - rw2n;
+        const double F = (i1 * dw1 - t1) * inv_s;
+        const double t2_req = t2ext - ring * F;
+        const int bad = (rej_we & ((we1 < we_lo) | (we1 > we_hi))) | (rej_w1 & (fabs(w1n) > w1_hi))
+                        | (rej_t2 & (t2_req > t2_hi));
+        keep[j] = (uint8_t)!((te > 0.0) & bad);
+    }
+}
+
+/*
+ * The mask pass, per state, in blocks of controls: a screen of the mechanics alone (above), which
+ * rejects most pairs on the thesis grid, then the full step for the pairs it keeps.
+ */
 static int mask_range(void *vctx, int64_t b, int64_t e)
 {
     const grid_ctx *c = (const grid_ctx *)vctx;
     bc_ps_out o;
+    uint8_t keep[MASK_BLOCK];
+    int32_t surv[MASK_BLOCK];
     for (int64_t s = b; s < e; ++s) {
-        if (((s - b) & 255) == 255 && bc_cancelled(c->cancel)) return BC_EINTR;
+        if ((s & 255) == 255 && bc_cancelled(c->cancel)) return BC_EINTR;
         const double *x = c->states + 4 * s;
         int64_t cnt = 0;
         uint8_t *row = c->mask + s * c->nu;
+        memset(row, 0, (size_t)c->nu);
         bc_ps_state sp;
         prep_state(c->m, x, &sp, 1);
-        int ok = 0;
-        for (int64_t j = 0; j < c->nu; ++j) {
-            const double *u = c->controls + 2 * j;
-            /* T_MG1 does not act while the engine is (or is commanded) off: same T_e, same result */
-            if (!(j > 0 && same_outcome(&sp, u, u - 2))) {
-                eval_prepped(c->m, &sp, u, &o, 0);
-                ok = admissible(c, x, &o);
+        if (!sp.bad && (sp.flags & c->reject)) {   /* every pair inherits the state's flags */
+            c->counts[s] = 0;
+            continue;
+        }
+        for (int64_t j0 = 0; j0 < c->nu; j0 += MASK_BLOCK) {
+            const int nb = (int)(c->nu - j0 < MASK_BLOCK ? c->nu - j0 : MASK_BLOCK);
+            const double *ub = c->controls + 2 * j0;
+            if (!sp.bad && sp.on) screen_firing(c->m, &sp, ub, c->te_t1 + j0, nb, c->reject, keep);
+            else memset(keep, 1, (size_t)nb);
+            int ns = 0;
+            for (int j = 0; j < nb; ++j) {   /* branch-free compaction of the kept pairs */
+                surv[ns] = j;
+                ns += keep[j];
             }
-            row[j] = (uint8_t)ok;
-            cnt += ok;
+            int prev = -2, prev_ok = 0;
+            for (int q = 0; q < ns; ++q) {
+                const int j = surv[q];
+                const double *u = ub + 2 * j;
+                int ok;
+                /* T_MG1 does not act while the engine is (or is commanded) off: same T_e, same result */
+                if (prev == j - 1 && same_outcome(&sp, u, u - 2)) {
+                    ok = prev_ok;
+                } else {
+                    eval_prepped(c->m, &sp, u, &o, 0, c->reject);
+                    ok = admissible(c, x, &o);
+                }
+                row[j0 + j] = (uint8_t)ok;
+                cnt += ok;
+                prev = j;
+                prev_ok = ok;
+            }
         }
         c->counts[s] = cnt;
     }
@@ -441,7 +546,7 @@ static int csr_range(void *vctx, int64_t b, int64_t e)
     const grid_ctx *c = (const grid_ctx *)vctx;
     bc_ps_out o;
     for (int64_t s = b; s < e; ++s) {
-        if (((s - b) & 255) == 255 && bc_cancelled(c->cancel)) return BC_EINTR;
+        if ((s & 255) == 255 && bc_cancelled(c->cancel)) return BC_EINTR;
         const double *x = c->states + 4 * s;
         const uint8_t *row = c->mask + s * c->nu;
         int64_t k = c->indptr[s];
@@ -450,7 +555,7 @@ static int csr_range(void *vctx, int64_t b, int64_t e)
         for (int64_t j = 0; j < c->nu; ++j) {
             if (!row[j]) continue;
             if (k >= c->indptr[s + 1]) return BC_EINTERNAL;
-            eval_prepped(c->m, &sp, c->controls + 2 * j, &o, 0);
+            eval_prepped(c->m, &sp, c->controls + 2 * j, &o, 0, 0);
             c->ctrl[k] = (int32_t)j;
             memcpy(c->next + 3 * k, o.next, 3 * sizeof(double));
             c->fuel[k] = o.fuel;
@@ -470,8 +575,13 @@ int bc_ps_grid_mask(const bc_ps_model *m, int64_t ns, const double *states, int6
     if (ns < 0 || nu < 0) return bc_fail(err, BC_EVALUE, "grid: negative size");
     bc_ps_model mf = *m;
     mf.feas = feas;
-    grid_ctx c = { &mf, states, controls, nu, reject, feas, mask, counts, NULL, NULL, NULL, NULL, NULL, NULL, cancel };
-    const int st = bc_parallel_for(nthreads, ns, 64, mask_range, &c);
+    double *te_t1 = malloc((size_t)(nu > 0 ? nu : 1) * sizeof *te_t1);
+    if (te_t1 == NULL) return bc_fail(err, BC_ENOMEM, "grid_mask: cannot allocate %lld control terms", (long long)nu);
+    for (int64_t j = 0; j < nu; ++j) te_t1[j] = controls[2 * j] + mf.d.rs_s * controls[2 * j + 1];
+    grid_ctx c = { &mf, states, controls, nu, reject, feas, mask, counts, NULL, NULL, NULL, NULL, NULL, NULL, cancel,
+                   te_t1 };
+    const int st = bc_parallel_for_dynamic(nthreads, ns, 64, mask_range, &c);
+    free(te_t1);
     if (st == BC_EINTR) return bc_fail(err, st, "grid_mask: interrupted");
     return st;
 }
@@ -484,8 +594,8 @@ int bc_ps_grid_csr(const bc_ps_model *m, int64_t ns, const double *states, int64
     bc_ps_model mf = *m;
     mf.feas = feas;
     grid_ctx c = { &mf, states, controls, nu, 0, feas, (uint8_t *)mask, NULL, indptr, ctrl, next, fuel, pbatt, icell,
-                   cancel };
-    int st = bc_parallel_for(nthreads, ns, 64, csr_range, &c);
+                   cancel, NULL };
+    int st = bc_parallel_for_dynamic(nthreads, ns, 64, csr_range, &c);
     if (st == BC_EINTR) return bc_fail(err, st, "grid_csr: interrupted");
     if (st == BC_EINTERNAL) return bc_fail(err, st, "grid_csr: indptr does not match the mask");
     return st;
