@@ -111,12 +111,92 @@ BC_INLINE void ddp_states(const ddp_step *st, int64_t begin, int64_t end, const 
     }
 }
 
+/* w * v, or 0 where the weight is 0 (v may be +inf there): a select, not a branch. */
+BC_INLINE double wterm(double w, double v)
+{
+    const double p = w * v;
+    return w != 0.0 ? p : 0.0;
+}
+
+/*
+ * Two cells with no forced configuration (the common case), row by row: the first cell's terms
+ * are fixed along a row, and every choice is a select instead of a branch.  The operations, their
+ * order and the skipped zero weights are those of ddp_states, so values and policies are the
+ * same bit for bit (the tests compare both with the NumPy twin).
+ */
+static void ddp_states2(const ddp_step *st, int64_t begin, int64_t end)
+{
+    const bc_ddp_problem *pb = st->pb;
+    const bc_ddp_table *tb = st->tab;
+    const bc_ddp_axis *a0 = &tb->axis[0], *a1 = &tb->axis[1];
+    const int64_t n1 = pb->shape[1], s0 = st->stride[0];
+    const double az = pb->alpha_soc, av = pb->alpha_voltage;
+    const double *vn = st->vnext;
+    int64_t s = begin;
+    while (s < end) {
+        const int64_t i0 = s / n1;
+        const int64_t row_end = (i0 + 1) * n1 < end ? (i0 + 1) * n1 : end;
+        const double f0 = 0.0 + a0->film_rest[i0], z0 = 0.0 + a0->zviol[i0], w0 = 0.0 + a0->vviol_rest[i0];
+        const double df0 = a0->dfilm_on[i0], dv0 = a0->dvviol_on[i0], t0 = a0->on_t[i0];
+        const int64_t sh0 = a0->on_shift[i0];
+        const int ok0 = df0 < INFINITY;
+        for (int64_t i1 = s - i0 * n1; s < row_end; ++s, ++i1) {
+            const double F = f0 + a1->film_rest[i1];
+            const double Z = z0 + a1->zviol[i1];
+            const double W = w0 + a1->vviol_rest[i1];
+            const double zpen = az * Z * Z;
+            double best = F + zpen + av * W * W + vn[s];
+            int arg = best < INFINITY ? 0 : BC_DDP_NONE;
+            best = best < INFINITY ? best : INFINITY;
+            /* c = 1: cell 0 alone */
+            {
+                const double Wj = W + dv0;
+                const double g = (F + df0) + zpen + av * Wj * Wj;
+                const int64_t lo = s + sh0;
+                const double next = (0.0 + wterm(t0 != 1.0 ? 1.0 - t0 : 0.0, vn[lo])) + wterm(t0, vn[lo + s0]);
+                const double v = ok0 ? g + next : INFINITY;
+                arg = v < best ? 1 : arg;
+                best = v < best ? v : best;
+            }
+            /* c = 2: cell 1 alone */
+            {
+                const double df = a1->dfilm_on[i1], t = a1->on_t[i1];
+                const double Wj = W + a1->dvviol_on[i1];
+                const double g = (F + df) + zpen + av * Wj * Wj;
+                const int64_t lo = s + a1->on_shift[i1];
+                const double next = (0.0 + wterm(t != 1.0 ? 1.0 - t : 0.0, vn[lo])) + wterm(t, vn[lo + 1]);
+                const double v = df < INFINITY ? g + next : INFINITY;
+                arg = v < best ? 2 : arg;
+                best = v < best ? v : best;
+            }
+            /* c = 3: both, bilinear over the sub-masks 3, 2, 1, 0 as multi_value sums them */
+            {
+                const double g = tb->multi_cost[s];
+                const int64_t b = tb->multi_base[s];
+                const double u0 = tb->multi_t[2 * s], u1 = tb->multi_t[2 * s + 1];
+                const double acc = (((0.0 + wterm((1.0 * u0) * u1, vn[b + s0 + 1]))
+                                     + wterm((1.0 * (1.0 - u0)) * u1, vn[b + 1]))
+                                    + wterm((1.0 * u0) * (1.0 - u1), vn[b + s0]))
+                                   + wterm((1.0 * (1.0 - u0)) * (1.0 - u1), vn[b]);
+                const double v = g < INFINITY ? g + acc : INFINITY;
+                arg = v < best ? 3 : arg;
+                best = v < best ? v : best;
+            }
+            st->vcur[s] = best;
+            st->pol[s] = (uint8_t)arg;
+        }
+    }
+}
+
 static int ddp_range(void *ctx, int64_t begin, int64_t end)
 {
     const ddp_step *st = (const ddp_step *)ctx;
     switch (st->pb->ncell) {
     case 1: ddp_states(st, begin, end, 1); break;
-    case 2: ddp_states(st, begin, end, 2); break;
+    case 2:
+        if (st->forced < 0) ddp_states2(st, begin, end);
+        else ddp_states(st, begin, end, 2);
+        break;
     case 3: ddp_states(st, begin, end, 3); break;
     case 4: ddp_states(st, begin, end, 4); break;
     case 5: ddp_states(st, begin, end, 5); break;
@@ -156,6 +236,51 @@ static int check_table(const bc_ddp_problem *pb, const int64_t *stride, int64_t 
     return BC_OK;
 }
 
+/* The backward loop's state between steps (bc_parallel_phases: phase p is step K-1-p). */
+typedef struct {
+    ddp_step *st;
+    const bc_ddp_problem *pb;
+    int64_t nsteps;
+    const int32_t *step_table, *forced;
+    double *va, *vb;         /* V_{k+1} and the buffer V_k goes to */
+    uint8_t *policy;
+    bc_cancel *cancel;
+    bc_err *err;
+    double *value0;
+} ddp_run;
+
+static int ddp_run_range(void *ctx, int64_t begin, int64_t end)
+{
+    return ddp_range(((ddp_run *)ctx)->st, begin, end);
+}
+
+/* Before step k: swap in the last step's V_k as V_{k+1} and aim the threads at step k's tables. */
+static int ddp_prepare(void *ctx, int64_t phase)
+{
+    ddp_run *r = (ddp_run *)ctx;
+    const int64_t k = r->nsteps - 1 - phase;
+    const int64_t S = r->st->nstate;
+    if (phase > 0) {
+        double *tmp = r->va;
+        r->va = r->vb;
+        r->vb = tmp;
+    }
+    if (bc_cancelled(r->cancel)) {
+        bc_fail(r->err, BC_EINTR, "DDP interrupted: steps %lld .. %lld of %lld done", (long long)k + 1,
+                (long long)r->nsteps - 1, (long long)r->nsteps);
+        r->err->t_reached = (double)(k + 1);
+        memcpy(r->value0, r->va, (size_t)S * sizeof *r->va);
+        return BC_EINTR;
+    }
+    ddp_step *st = r->st;
+    st->tab = &r->pb->tables[r->step_table[k]];
+    st->forced = r->forced != NULL ? r->forced[k] : -1;
+    st->vnext = r->va;
+    st->vcur = r->vb;
+    st->pol = r->policy + k * S;
+    return BC_OK;
+}
+
 int bc_ddp_backward(const bc_ddp_problem *pb, int64_t nsteps, const int32_t *step_table, const int32_t *forced,
                     const double *terminal, double *value0, uint8_t *policy, int nthreads, bc_cancel *cancel,
                     bc_err *err)
@@ -191,30 +316,13 @@ int bc_ddp_backward(const bc_ddp_problem *pb, int64_t nsteps, const int32_t *ste
         return bc_fail(err, BC_ENOMEM, "cannot allocate the value function (%lld states)", (long long)S);
     }
     memcpy(va, terminal, (size_t)S * sizeof *va);
-    int status = BC_OK;
-    for (int64_t k = nsteps - 1; k >= 0; --k) {
-        if (bc_cancelled(cancel)) {
-            status = bc_fail(err, BC_EINTR, "DDP interrupted: steps %lld .. %lld of %lld done", (long long)k + 1,
-                             (long long)nsteps - 1, (long long)nsteps);
-            err->t_reached = (double)(k + 1);
-            memcpy(value0, va, (size_t)S * sizeof *va);
-            break;
-        }
-        st.tab = &pb->tables[step_table[k]];
-        st.forced = forced != NULL ? forced[k] : -1;
-        st.vnext = va;
-        st.vcur = vb;
-        st.pol = policy + k * S;
-        status = bc_parallel_for(nthreads, S, 4096, ddp_range, &st);
-        if (status != BC_OK) {
-            bc_fail(err, status, "DDP step %lld could not run", (long long)k);
-            break;
-        }
-        double *tmp = va;
-        va = vb;
-        vb = tmp;
-    }
-    if (status == BC_OK) memcpy(value0, va, (size_t)S * sizeof *va);
+    ddp_run run = { &st, pb, nsteps, step_table, forced, va, vb, policy, cancel, err, value0 };
+    /* one team for the whole horizon: a step takes a few ms, too short to create threads for */
+    int status = bc_parallel_phases(nthreads, nsteps, S, 4096, ddp_run_range, ddp_prepare, &run);
+    va = run.va;
+    vb = run.vb;
+    if (status != BC_OK && status != BC_EINTR) bc_fail(err, status, "DDP: the step threads could not run");
+    if (status == BC_OK) memcpy(value0, vb, (size_t)S * sizeof *vb);   /* the last step wrote V_0 to vb */
     free(vb);
     free(va);
     return status;
