@@ -76,6 +76,8 @@ int bc_interp_init(bc_interp *it, int ndim, const int64_t *shape, const double *
     return BC_OK;
 }
 
+#define INTERP_BLOCK 64   /* points located before their corners are loaded */
+
 typedef struct {
     const bc_interp *it;
     const double *pts;
@@ -87,10 +89,24 @@ BC_INLINE void interp_loop(const interp_job *job, int64_t begin, int64_t end,
 {
     const bc_interp *it = job->it;
     if (it->nchan == 1) {
-        for (int64_t p = begin; p < end; ++p) {
-            int flags;
-            const double r = bc_interp_point1_fixed(it, job->pts + p * nd, nd, &flags);
-            job->out[p] = (flags && ((flags & 2) || it->mode == BC_INTERP_NAN)) ? NAN : r;
+        /* in blocks: locate every point of the block, then blend them -- the corner loads of the
+         * second loop have their addresses ready, so their cache misses overlap */
+        int64_t base[INTERP_BLOCK];
+        double t[INTERP_BLOCK][BC_INTERP_MAXDIM];
+        int flags[INTERP_BLOCK];
+        for (int64_t p0 = begin; p0 < end; p0 += INTERP_BLOCK) {
+            const int nb = (int)(end - p0 < INTERP_BLOCK ? end - p0 : INTERP_BLOCK);
+            for (int k = 0; k < nb; ++k) {
+                flags[k] = bc_interp_cell(it, job->pts + (p0 + k) * nd, nd, &base[k], t[k]);
+                const double *v0 = it->values + base[k];
+                BC_UNROLL
+                for (int c = 0; c < (1 << (nd - 1)); ++c) __builtin_prefetch(v0 + it->pair[c]);
+            }
+            for (int k = 0; k < nb; ++k) {
+                const double r = bc_interp_blend1_fixed(it, base[k], t[k], nd);
+                const int f = flags[k];
+                job->out[p0 + k] = (f && ((f & 2) || it->mode == BC_INTERP_NAN)) ? NAN : r;
+            }
         }
         return;
     }

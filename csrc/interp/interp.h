@@ -156,15 +156,12 @@ BC_INLINE void bc_interp_point_fixed(const bc_interp *it, const double *x, doubl
 typedef double bc_v2d __attribute__((vector_size(16)));
 
 /*
- * Single-channel point: the two corners along the last (contiguous) axis are loaded
- * as one vector, the blends along the other axes work on both lanes at once, and a
- * last scalar blend finishes along the last axis -- half the loads and blends.
+ * Single-channel blend at a located cell: the two corners along the last (contiguous) axis are
+ * loaded as one vector, the blends along the other axes work on both lanes at once, and a last
+ * scalar blend finishes along the last axis -- half the loads and blends.
  */
-BC_INLINE double bc_interp_point1_fixed(const bc_interp *it, const double *x, const int nd, int *flags_out)
+BC_INLINE double bc_interp_blend1_fixed(const bc_interp *it, int64_t base, const double *t, const int nd)
 {
-    double t[BC_INTERP_MAXDIM];
-    int64_t base;
-    *flags_out = bc_interp_cell(it, x, nd, &base, t);
     const double *v0 = it->values + base;
     bc_v2d p[1 << (BC_INTERP_MAXDIM - 1)];
     const int npair = 1 << (nd - 1);
@@ -179,6 +176,15 @@ BC_INLINE double bc_interp_point1_fixed(const bc_interp *it, const double *x, co
         for (int j = 0; j < m; ++j) p[j] = p[2 * j] + td * (p[2 * j + 1] - p[2 * j]);
     }
     return p[0][0] + t[nd - 1] * (p[0][1] - p[0][0]);
+}
+
+/* Single-channel point: locate, then blend. */
+BC_INLINE double bc_interp_point1_fixed(const bc_interp *it, const double *x, const int nd, int *flags_out)
+{
+    double t[BC_INTERP_MAXDIM];
+    int64_t base;
+    *flags_out = bc_interp_cell(it, x, nd, &base, t);
+    return bc_interp_blend1_fixed(it, base, t, nd);
 }
 
 /* One point; out receives nchan values. */
