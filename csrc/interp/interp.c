@@ -87,7 +87,9 @@ typedef struct {
 BC_INLINE void interp_loop(const interp_job *job, int64_t begin, int64_t end,
                                                               const int nd)
 {
-    const bc_interp *it = job->it;
+    /* a private copy: the stores below cannot alias it, so its fields stay in registers */
+    const bc_interp local = *job->it;
+    const bc_interp *it = &local;
     if (it->nchan == 1) {
         /* in blocks: locate every point of the block, then blend them -- the corner loads of the
          * second loop have their addresses ready, so their cache misses overlap */
