@@ -111,18 +111,36 @@ BC_INLINE void ddp_states(const ddp_step *st, int64_t begin, int64_t end, const 
     }
 }
 
-/* w * v, or 0 where the weight is 0 (v may be +inf there): a select, not a branch. */
-BC_INLINE double wterm(double w, double v)
+/* Two doubles as one vector, and its lane masks (GCC/Clang vector extensions: SSE2, NEON). */
+typedef double ddp_v2d __attribute__((vector_size(16)));
+typedef int64_t ddp_v2i __attribute__((vector_size(16)));
+
+/* w * v lane by lane, 0 where the weight is 0 (v may be +inf there: the sum skips that node). */
+BC_INLINE ddp_v2d wterm2(ddp_v2d w, ddp_v2d v)
 {
-    const double p = w * v;
-    return w != 0.0 ? p : 0.0;
+    const ddp_v2i keep = w != 0.0;
+    const ddp_v2d p = w * v;
+    ddp_v2i bits;
+    memcpy(&bits, &p, sizeof bits);
+    bits &= keep;
+    ddp_v2d out;
+    memcpy(&out, &bits, sizeof out);
+    return out;
+}
+
+BC_INLINE ddp_v2d load2(const double *p)
+{
+    ddp_v2d v;
+    memcpy(&v, p, sizeof v);
+    return v;
 }
 
 /*
  * Two cells with no forced configuration (the common case), row by row: the first cell's terms
- * are fixed along a row, and every choice is a select instead of a branch.  The operations, their
- * order and the skipped zero weights are those of ddp_states, so values and policies are the
- * same bit for bit (the tests compare both with the NumPy twin).
+ * are fixed along a row, the interpolation weights and values go two at a time, and every choice
+ * is a select instead of a branch.  The operations, their order and the skipped zero weights are
+ * those of ddp_states (a product with a zero weight is dropped, as the generic loop skips it), so
+ * values and policies are the same bit for bit (the tests compare both with the NumPy twin).
  */
 static void ddp_states2(const ddp_step *st, int64_t begin, int64_t end)
 {
@@ -132,6 +150,10 @@ static void ddp_states2(const ddp_step *st, int64_t begin, int64_t end)
     const int64_t n1 = pb->shape[1], s0 = st->stride[0];
     const double az = pb->alpha_soc, av = pb->alpha_voltage;
     const double *vn = st->vnext;
+    const double *mcost = tb->multi_cost, *mt = tb->multi_t;
+    const int64_t *mbase = tb->multi_base;
+    double *vcur = st->vcur;
+    uint8_t *pol = st->pol;
     int64_t s = begin;
     while (s < end) {
         const int64_t i0 = s / n1;
@@ -140,6 +162,7 @@ static void ddp_states2(const ddp_step *st, int64_t begin, int64_t end)
         const double df0 = a0->dfilm_on[i0], dv0 = a0->dvviol_on[i0], t0 = a0->on_t[i0];
         const int64_t sh0 = a0->on_shift[i0];
         const int ok0 = df0 < INFINITY;
+        const ddp_v2d wt0 = { 1.0 - t0, t0 };
         for (int64_t i1 = s - i0 * n1; s < row_end; ++s, ++i1) {
             const double F = f0 + a1->film_rest[i1];
             const double Z = z0 + a1->zviol[i1];
@@ -148,42 +171,39 @@ static void ddp_states2(const ddp_step *st, int64_t begin, int64_t end)
             double best = F + zpen + av * W * W + vn[s];
             int arg = best < INFINITY ? 0 : BC_DDP_NONE;
             best = best < INFINITY ? best : INFINITY;
-            /* c = 1: cell 0 alone */
-            {
+            {   /* c = 1: cell 0 alone, to the nodes lo and lo + s0 */
                 const double Wj = W + dv0;
                 const double g = (F + df0) + zpen + av * Wj * Wj;
                 const int64_t lo = s + sh0;
-                const double next = (0.0 + wterm(t0 != 1.0 ? 1.0 - t0 : 0.0, vn[lo])) + wterm(t0, vn[lo + s0]);
-                const double v = ok0 ? g + next : INFINITY;
+                const ddp_v2d p = wterm2(wt0, (ddp_v2d){ vn[lo], vn[lo + s0] });
+                const double v = ok0 ? g + ((0.0 + p[0]) + p[1]) : INFINITY;
                 arg = v < best ? 1 : arg;
                 best = v < best ? v : best;
             }
-            /* c = 2: cell 1 alone */
-            {
+            {   /* c = 2: cell 1 alone, to the adjacent nodes lo and lo + 1 */
                 const double df = a1->dfilm_on[i1], t = a1->on_t[i1];
                 const double Wj = W + a1->dvviol_on[i1];
                 const double g = (F + df) + zpen + av * Wj * Wj;
-                const int64_t lo = s + a1->on_shift[i1];
-                const double next = (0.0 + wterm(t != 1.0 ? 1.0 - t : 0.0, vn[lo])) + wterm(t, vn[lo + 1]);
-                const double v = df < INFINITY ? g + next : INFINITY;
+                const ddp_v2d p = wterm2((ddp_v2d){ 1.0 - t, t }, load2(vn + s + a1->on_shift[i1]));
+                const double v = df < INFINITY ? g + ((0.0 + p[0]) + p[1]) : INFINITY;
                 arg = v < best ? 2 : arg;
                 best = v < best ? v : best;
             }
-            /* c = 3: both, bilinear over the sub-masks 3, 2, 1, 0 as multi_value sums them */
-            {
-                const double g = tb->multi_cost[s];
-                const int64_t b = tb->multi_base[s];
-                const double u0 = tb->multi_t[2 * s], u1 = tb->multi_t[2 * s + 1];
-                const double acc = (((0.0 + wterm((1.0 * u0) * u1, vn[b + s0 + 1]))
-                                     + wterm((1.0 * (1.0 - u0)) * u1, vn[b + 1]))
-                                    + wterm((1.0 * u0) * (1.0 - u1), vn[b + s0]))
-                                   + wterm((1.0 * (1.0 - u0)) * (1.0 - u1), vn[b]);
+            {   /* c = 3: both; multi_value's sub-masks 3, 2, 1, 0 are the nodes (+s0+1), (+1), (+s0), (0) */
+                const double g = mcost[s];
+                const int64_t b = mbase[s];
+                const double u0 = mt[2 * s], u1 = mt[2 * s + 1];
+                const ddp_v2d P0 = load2(vn + b), P1 = load2(vn + b + s0);
+                const ddp_v2d wa = { u0, 1.0 - u0 };
+                const ddp_v2d hi = wterm2(wa * u1, (ddp_v2d){ P1[1], P0[1] });
+                const ddp_v2d lo = wterm2(wa * (1.0 - u1), (ddp_v2d){ P1[0], P0[0] });
+                const double acc = (((0.0 + hi[0]) + hi[1]) + lo[0]) + lo[1];
                 const double v = g < INFINITY ? g + acc : INFINITY;
                 arg = v < best ? 3 : arg;
                 best = v < best ? v : best;
             }
-            st->vcur[s] = best;
-            st->pol[s] = (uint8_t)arg;
+            vcur[s] = best;
+            pol[s] = (uint8_t)arg;
         }
     }
 }
