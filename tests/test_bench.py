@@ -139,3 +139,26 @@ def test_pybamm_gets_finite_volumes_in_the_particles():
     for domain in ("negative electrode", "separator", "positive electrode"):
         assert kw["submesh_types"][domain] is model.default_submesh_types[domain]
     assert set(kw["submesh_types"]) == set(model.default_submesh_types)
+
+
+def test_scaling_times_battctl_on_more_threads_with_them_in_force(capsys):
+    """--scaling N: battctl's side runs again with N kernel threads (the knob it reads) and the speed-up is
+    the ratio of the two medians; the knob is restored afterwards."""
+    import battctl
+
+    seen = []
+
+    def ours(_inputs):
+        seen.append(battctl.get_num_threads())
+        return 0
+
+    before = battctl.get_num_threads()
+    row = run_case(Case("knob", "reads the thread knob", lambda: {}, ours, repeats=2), threads=1, scaling=2,
+                   out=io.StringIO())
+    assert set(seen[:3]) == {before} and set(seen[3:]) == {2}   # warm-up + 2 timed calls each
+    assert battctl.get_num_threads() == before
+    assert row["scaling"]["threads"] == 2
+    assert row["scaling"]["speedup"] == pytest.approx(row["ours_median_s"] / row["scaling"]["median_s"])
+    with pytest.raises(SystemExit):
+        runner.main(["--scaling", "0", "interp4d"])
+    assert "--scaling: expected a positive number of threads" in capsys.readouterr().err

@@ -123,7 +123,23 @@ def fmt_time(seconds: float) -> str:
     return f"{seconds * 1e6:8.1f} us"
 
 
-def run_case(case: Case, repeats: Optional[int] = None, out=None, threads: Optional[int] = None) -> dict:
+def _scaled(case: Case, inputs: dict, n: int, med: float, nthreads: int, out, row: dict) -> None:
+    """Time battctl again with ``nthreads`` kernel threads (pools pinned to as many) and print the speed-up."""
+    from battctl import set_num_threads
+
+    old = set_num_threads(nthreads)
+    try:
+        smed, stimes, _ = time_calls(case.ours, inputs, n, threads=nthreads)
+    finally:
+        set_num_threads(old)
+    speedup = med / smed if smed > 0 else float("inf")
+    print(f"  {f'battctl on {nthreads} threads':<34s} median {fmt_time(smed)}   speed-up {speedup:5.2f}x  (n={n})",
+          file=out)
+    row["scaling"] = {"threads": nthreads, "median_s": smed, "times_s": stimes, "speedup": speedup}
+
+
+def run_case(case: Case, repeats: Optional[int] = None, out=None, threads: Optional[int] = None,
+             scaling: Optional[int] = None) -> dict:
     """Time one case and print its rows.
 
     Parameters
@@ -136,6 +152,9 @@ def run_case(case: Case, repeats: Optional[int] = None, out=None, threads: Optio
         Where the rows go (default: ``sys.stdout``).
     threads : int, optional
         Pool limit of every timed call (default: battctl's kernel thread count).
+    scaling : int, optional
+        Also time battctl with this many kernel threads and print the speed-up over ``threads``
+        (not for self-timing cases).
 
     Returns
     -------
@@ -158,6 +177,8 @@ def run_case(case: Case, repeats: Optional[int] = None, out=None, threads: Optio
     if case.target:
         print(f"  target: {case.target}", file=out)
     print(f"  {'battctl':<34s} median {fmt_time(med)}   (n={n})", file=out)
+    if scaling is not None and scaling != threads:
+        _scaled(case, inputs, n, med, scaling, out, row)
     ref_results = {}
     for rname, rfn in case.references.items():
         try:
@@ -191,6 +212,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--repeats", type=int, default=None, help="timed repeats per implementation")
     ap.add_argument("--threads", type=int, default=1, help="threads inside battctl kernels and in the references' BLAS/OpenMP pools "
                     "(default 1: one core)")
+    ap.add_argument("--scaling", type=int, default=None, metavar="N",
+                    help="also time battctl on N kernel threads and print its speed-up over --threads")
     ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     ap.add_argument("--list", action="store_true", help="list the cases and exit")
     args = ap.parse_args(argv)
@@ -208,7 +231,10 @@ def main(argv: Optional[list[str]] = None) -> int:
     print(f"battctl benchmark runner: {args.threads} thread(s); ratio = reference median / battctl median")
     for line in lines(head):
         print(f"  {line}")
-    rows = [run_case(cases[name], args.repeats, threads=args.threads) for name in (args.cases or list(cases))]
+    if args.scaling is not None and args.scaling < 1:
+        ap.error(f"--scaling: expected a positive number of threads, got {args.scaling}")
+    rows = [run_case(cases[name], args.repeats, threads=args.threads, scaling=args.scaling)
+            for name in (args.cases or list(cases))]
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump({"header": head, "cases": rows}, fh, indent=1)
