@@ -135,6 +135,92 @@ BC_INLINE ddp_v2d load2(const double *p)
     return v;
 }
 
+BC_INLINE ddp_v2d bits_d(ddp_v2i m)
+{
+    ddp_v2d d;
+    memcpy(&d, &m, sizeof d);
+    return d;
+}
+
+BC_INLINE ddp_v2i bits_i(ddp_v2d d)
+{
+    ddp_v2i m;
+    memcpy(&m, &d, sizeof m);
+    return m;
+}
+
+/* Lane-wise m ? a : b for a comparison mask m (all ones or all zeros per lane). */
+BC_INLINE ddp_v2d sel_d(ddp_v2i m, ddp_v2d a, ddp_v2d b)
+{
+    return bits_d((m & bits_i(a)) | (~m & bits_i(b)));
+}
+
+BC_INLINE ddp_v2i sel_i(ddp_v2i m, ddp_v2i a, ddp_v2i b)
+{
+    return (m & a) | (~m & b);
+}
+
+/* Candidate v of configuration c against the best so far, lane by lane (the first strict minimum wins). */
+BC_INLINE void take2(ddp_v2d v, int64_t c, ddp_v2d *best, ddp_v2i *arg)
+{
+    const ddp_v2i better = v < *best;
+    *best = sel_d(better, v, *best);
+    *arg = sel_i(better, (ddp_v2i){ c, c }, *arg);
+}
+
+/*
+ * Two neighbouring states of a row at once (lanes = states s and s + 1), each lane doing exactly
+ * the scalar state's operations below: the row's per-axis arrays, V_{k+1} at the state and at its
+ * cell-0 move are contiguous over the pair, the other moves are loaded lane by lane.
+ */
+BC_INLINE void ddp_pair2(const ddp_step *st, const bc_ddp_axis *a1, int64_t s, int64_t i1, double f0, double z0,
+                         double w0, double df0, double dv0, int64_t sh0, ddp_v2d wt0lo, ddp_v2d wt0hi, int ok0)
+{
+    const bc_ddp_problem *pb = st->pb;
+    const bc_ddp_table *tb = st->tab;
+    const int64_t s0 = st->stride[0];
+    const double az = pb->alpha_soc, av = pb->alpha_voltage, inf = INFINITY;
+    const double *vn = st->vnext;
+    const ddp_v2d F = (ddp_v2d){ f0, f0 } + load2(a1->film_rest + i1);
+    const ddp_v2d Z = (ddp_v2d){ z0, z0 } + load2(a1->zviol + i1);
+    const ddp_v2d W = (ddp_v2d){ w0, w0 } + load2(a1->vviol_rest + i1);
+    const ddp_v2d zpen = az * Z * Z;
+    const ddp_v2d INF2 = { inf, inf };
+    ddp_v2d best = F + zpen + av * W * W + load2(vn + s);
+    const ddp_v2i fin = best < INF2;
+    ddp_v2i arg = sel_i(fin, (ddp_v2i){ 0, 0 }, (ddp_v2i){ BC_DDP_NONE, BC_DDP_NONE });
+    best = sel_d(fin, best, INF2);
+    {   /* c = 1: cell 0 alone; its nodes lo, lo + s0 are contiguous over the pair */
+        const ddp_v2d Wj = W + dv0;
+        const ddp_v2d g = (F + df0) + zpen + av * Wj * Wj;
+        const ddp_v2d next = ((ddp_v2d){ 0.0, 0.0 } + wterm2(wt0lo, load2(vn + s + sh0))) + wterm2(wt0hi, load2(vn + s + sh0 + s0));
+        take2(ok0 ? g + next : INF2, 1, &best, &arg);
+    }
+    {   /* c = 2: cell 1 alone */
+        const ddp_v2d df = load2(a1->dfilm_on + i1), t = load2(a1->on_t + i1);
+        const ddp_v2d Wj = W + load2(a1->dvviol_on + i1);
+        const ddp_v2d g = (F + df) + zpen + av * Wj * Wj;
+        const int64_t la = s + a1->on_shift[i1], lb = s + 1 + a1->on_shift[i1 + 1];
+        const ddp_v2d next = ((ddp_v2d){ 0.0, 0.0 } + wterm2(1.0 - t, (ddp_v2d){ vn[la], vn[lb] }))
+                             + wterm2(t, (ddp_v2d){ vn[la + 1], vn[lb + 1] });
+        take2(sel_d(df < INF2, g + next, INF2), 2, &best, &arg);
+    }
+    {   /* c = 3: both; the sub-masks 3, 2, 1, 0 are the nodes (+s0+1), (+1), (+s0), (0) */
+        const ddp_v2d g = load2(tb->multi_cost + s);
+        const int64_t ba = tb->multi_base[s], bb = tb->multi_base[s + 1];
+        const ddp_v2d ta = load2(tb->multi_t + 2 * s), tb2 = load2(tb->multi_t + 2 * s + 2);
+        const ddp_v2d u0 = { ta[0], tb2[0] }, u1 = { ta[1], tb2[1] };
+        const ddp_v2d acc = (((((ddp_v2d){ 0.0, 0.0 } + wterm2(u0 * u1, (ddp_v2d){ vn[ba + s0 + 1], vn[bb + s0 + 1] }))
+                               + wterm2((1.0 - u0) * u1, (ddp_v2d){ vn[ba + 1], vn[bb + 1] }))
+                              + wterm2(u0 * (1.0 - u1), (ddp_v2d){ vn[ba + s0], vn[bb + s0] }))
+                             + wterm2((1.0 - u0) * (1.0 - u1), (ddp_v2d){ vn[ba], vn[bb] }));
+        take2(sel_d(g < INF2, g + acc, INF2), 3, &best, &arg);
+    }
+    memcpy(st->vcur + s, &best, sizeof best);
+    st->pol[s] = (uint8_t)arg[0];
+    st->pol[s + 1] = (uint8_t)arg[1];
+}
+
 /*
  * Two cells with no forced configuration (the common case), row by row: the first cell's terms
  * are fixed along a row, the interpolation weights and values go two at a time, and every choice
@@ -163,7 +249,10 @@ static void ddp_states2(const ddp_step *st, int64_t begin, int64_t end)
         const int64_t sh0 = a0->on_shift[i0];
         const int ok0 = df0 < INFINITY;
         const ddp_v2d wt0 = { 1.0 - t0, t0 };
-        for (int64_t i1 = s - i0 * n1; s < row_end; ++s, ++i1) {
+        int64_t i1 = s - i0 * n1;
+        for (; s + 1 < row_end; s += 2, i1 += 2)
+            ddp_pair2(st, a1, s, i1, f0, z0, w0, df0, dv0, sh0, (ddp_v2d){ 1.0 - t0, 1.0 - t0 }, (ddp_v2d){ t0, t0 }, ok0);
+        for (; s < row_end; ++s, ++i1) {
             const double F = f0 + a1->film_rest[i1];
             const double Z = z0 + a1->zviol[i1];
             const double W = w0 + a1->vviol_rest[i1];
