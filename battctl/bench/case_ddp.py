@@ -69,7 +69,7 @@ def _check(ours, refs) -> str:
 CASES = [
     Case("ddp", "DDP backward recursion, 2 cells, 501^2 states (0.002 SOC), 4 switch configurations, 900 steps",
          _setup, _ours, {"numpy twin (same recursion)": _numpy}, _check,
-         target=">= 10x faster than NumPy and under 5 s", repeats=3, ref_repeats=1, ref_warmup=False),
+         target=">= 15x faster than its NumPy twin on one core, >= 1.8x on two threads (--scaling 2; issue 23)", repeats=3, ref_repeats=1, ref_warmup=False),
     Case("ddp_n3", "DDP backward recursion, 3 cells, 121^3 states (1/120 SOC), 8 configurations, 150 steps",
          _setup_n3, _ours, {"numpy twin (same recursion)": _numpy}, _memory_check,
          target="report time and memory per N (issue 20)", repeats=3, ref_repeats=1, ref_warmup=False),

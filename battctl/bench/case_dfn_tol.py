@@ -138,5 +138,5 @@ def _run(case: Case, repeats: Optional[int], threads: int, out) -> dict:
 CASES = [
     Case("dfn_tol", "dfn_match (same cell, no SEI, 1C for 3580 s, x 20/20/20, r 20/20) at rtol 1e-4 .. 1e-8, "
          "atol = rtol/100: speed and voltage error of both codes", setup_match, ours_match,
-         target="speed at equal accuracy: errors against one tight solution", repeats=5, run=_run),
+         target=">= 10x faster than PyBaMM IDAKLU at every rtol (issue 23); errors against one tight solution", repeats=5, run=_run),
 ]

@@ -49,8 +49,8 @@ def _setup_uniform() -> dict:
 CASES = [
     Case("interp4d", "interpolate 1e6 points on a non-uniform 20^4 grid", _setup, _ours,
          {"scipy RegularGridInterpolator": _scipy, "numpy twin": _numpy}, _check,
-         target=">= 20x faster than RegularGridInterpolator on one core", repeats=7, ref_repeats=3),
+         target=">= 30x faster than RegularGridInterpolator on one core (issue 23)", repeats=7, ref_repeats=3),
     Case("interp4d_uniform", "interpolate 1e6 points on a uniform 20^4 grid", _setup_uniform, _ours,
          {"scipy RegularGridInterpolator": _scipy, "numpy twin": _numpy}, _check,
-         target=">= 20x faster than RegularGridInterpolator on one core", repeats=7, ref_repeats=3),
+         target=">= 30x faster than RegularGridInterpolator on one core (issue 23)", repeats=7, ref_repeats=3),
 ]

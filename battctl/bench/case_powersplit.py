@@ -90,7 +90,7 @@ def _check_pairs(ours, refs) -> str:
 CASES = [
     Case("powersplit_f", "f over all 160,000 x 400 (state, control) pairs of the thesis grid + admissibility",
          _setup_grid, _ours_grid, {"numpy twin": _numpy_grid}, _check_counts,
-         target="< 2 s on one core", repeats=3, ref_repeats=1),
+         target="< 1 s on one core, >= 1.8x on two threads (--scaling 2; issue 23)", repeats=3, ref_repeats=1),
     Case("powersplit_pairs", "f at 1e6 random (state, control) pairs, all outputs", _setup_pairs, _ours_pairs,
          {"numpy twin": _numpy_pairs}, _check_pairs, target="(no target; pairs API used by simulation)",
          repeats=5, ref_repeats=2),
