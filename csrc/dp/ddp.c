@@ -7,6 +7,10 @@
 #include "core/compiler.h"
 #include "core/parallel.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 typedef struct {
     const bc_ddp_problem *pb;
     int64_t stride[BC_DDP_MAXCELLS];
@@ -164,7 +168,11 @@ BC_INLINE ddp_v2i sel_i(ddp_v2i m, ddp_v2i a, ddp_v2i b)
 BC_INLINE void take2(ddp_v2d v, int64_t c, ddp_v2d *best, ddp_v2i *arg)
 {
     const ddp_v2i better = v < *best;
+#if defined(__SSE2__)
+    *best = (ddp_v2d)_mm_min_pd((__m128d)v, (__m128d)*best);   /* v < best ? v : best, in one instruction */
+#else
     *best = sel_d(better, v, *best);
+#endif
     *arg = sel_i(better, (ddp_v2i){ c, c }, *arg);
 }
 
