@@ -101,7 +101,6 @@ BC_INLINE void interp_loop(const interp_job *job, int64_t begin, int64_t end,
             for (int k = 0; k < nb; ++k) {
                 flags[k] = bc_interp_cell(it, job->pts + (p0 + k) * nd, nd, &base[k], t[k]);
                 const double *v0 = it->values + base[k];
-                BC_UNROLL
                 for (int c = 0; c < (1 << (nd - 1)); ++c) __builtin_prefetch(v0 + it->pair[c]);
             }
             for (int k = 0; k < nb; ++k) {
