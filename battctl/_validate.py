@@ -93,8 +93,8 @@ def as_array(
     return arr
 
 
-def as_positive_int(value, name: str) -> int:
-    """Return ``value`` as a positive int, or raise naming ``name``."""
+def as_positive_int(value, name: str, *, hi: Optional[int] = None) -> int:
+    """Return ``value`` as a positive int (at most ``hi``), or raise naming ``name``."""
     if isinstance(value, bool) or not hasattr(value, "__index__"):
         raise TypeError(f"{name}: expected a positive integer, got {type(value).__name__}")
     try:
@@ -103,7 +103,66 @@ def as_positive_int(value, name: str) -> int:
         raise TypeError(f"{name}: expected a positive integer, got {type(value).__name__}") from None
     if v < 1:
         raise ValueError(f"{name}: expected a positive integer, got {v}")
+    if hi is not None and v > hi:
+        raise ValueError(f"{name}: expected at most {hi}, got {v}")
     return v
+
+
+def as_bool(value, name: str) -> bool:
+    """Return ``value`` (a bool or a NumPy bool) as a bool, or raise naming ``name``: a flag is not
+    inferred from the truth value of a number, a string or an array."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name}: expected True or False, got {type(value).__name__}")
+    return bool(value)
+
+
+def as_choice(value, choices: Sequence[str], name: str) -> str:
+    """Return ``value`` if it is one of the strings ``choices``, or raise naming ``name``."""
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
+    return value
+
+
+def as_instance(value, cls, name: str, *, optional: bool = False):
+    """Return ``value`` if it is an instance of ``cls`` (a class or a tuple of classes; None too when
+    ``optional``), or raise a TypeError naming ``name``."""
+    if (optional and value is None) or isinstance(value, cls):
+        return value
+    want = " or ".join(c.__name__ for c in (cls if isinstance(cls, tuple) else (cls,)))
+    raise TypeError(f"{name}: expected {want}{' or None' if optional else ''}, got {type(value).__name__}")
+
+
+def as_path(value, name: str):
+    """Return ``value`` (a str or an os.PathLike) as a :class:`pathlib.Path`, None as None, or raise
+    naming ``name``."""
+    import os
+    from pathlib import Path
+
+    if value is None:
+        return None
+    if not isinstance(value, (str, os.PathLike)):
+        raise TypeError(f"{name}: expected a path (str or os.PathLike) or None, got {type(value).__name__}")
+    if not os.fspath(value):
+        raise ValueError(f"{name}: expected a path, got an empty string")
+    return Path(value)
+
+
+def as_axes(ax, name: str, n: int = 1):
+    """Return ``ax`` (None, a matplotlib Axes, or with ``n`` > 1 a sequence of ``n`` Axes), or raise
+    naming ``name``."""
+    from matplotlib.axes import Axes
+
+    if ax is None:
+        return None
+    if n == 1:
+        return as_instance(ax, Axes, name, optional=True)
+    try:
+        seq = list(np.asarray(ax, dtype=object).reshape(-1)) if isinstance(ax, np.ndarray) else list(ax)
+    except TypeError:
+        raise TypeError(f"{name}: expected a sequence of {n} matplotlib Axes, got {type(ax).__name__}") from None
+    if len(seq) != n or not all(isinstance(a, Axes) for a in seq):
+        raise TypeError(f"{name}: expected a sequence of {n} matplotlib Axes, got {ax!r}")
+    return seq
 
 
 def as_float(value, name: str, *, lo: Optional[float] = None, hi: Optional[float] = None,
@@ -119,3 +178,19 @@ def as_float(value, name: str, *, lo: Optional[float] = None, hi: Optional[float
     if hi is not None and v > hi:
         raise ValueError(f"{name}: expected <= {hi}, got {v}")
     return v
+
+
+def as_dataset(value, name: str, *, variables: Sequence[str] = (), dims: Sequence[str] = (),
+               strategies: Sequence[str] = ()):
+    """Return ``value`` if it is an :class:`xarray.Dataset` with the data ``variables``, the dimensions
+    ``dims`` and (when given) a ``strategy`` coordinate holding ``strategies``, or raise naming ``name``."""
+    import xarray as xr
+
+    as_instance(value, xr.Dataset, name)
+    missing = [v for v in variables if v not in value.data_vars] + [d for d in dims if d not in value.dims]
+    if strategies:
+        have = [str(s) for s in np.atleast_1d(value["strategy"].values)] if "strategy" in value.coords else []
+        missing += [f"strategy {s!r}" for s in strategies if s not in have]
+    if missing:
+        raise ValueError(f"{name}: the dataset has no {', '.join(map(str, missing))}")
+    return value

@@ -124,7 +124,7 @@ def _point_file(folder: Path, index: tuple) -> Path:
 def sweep(fn: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence], *,
           executor: Any = "process", max_workers: Optional[int] = None, checkpoint: Optional[os.PathLike] = None,
           progress: bool = True, on_error: str = "record", attrs: Optional[Mapping[str, Any]] = None,
-          timeout_s: Optional[float] = None, max_retries: int = 2):
+          timeout_s: Optional[float] = None, max_retries: int = 2, checkpoint_name: str = "checkpoint"):
     """Evaluate ``fn`` over the product of ``grid`` and collect the results.
 
     Parameters
@@ -151,6 +151,8 @@ def sweep(fn: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence], *,
         timed out (``TimeoutError`` in ``failures``) and its worker is killed.
     max_retries : int
         How many times a point whose worker died is run again before it is recorded as failed.
+    checkpoint_name : str
+        What messages about the checkpoint folder call it (a study's own parameter name, e.g. "directory").
 
     Returns
     -------
@@ -200,7 +202,7 @@ def sweep(fn: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence], *,
         manifest = folder / "grid.json"
         spec = json.dumps({n: [str(x) for x in v] for n, v in zip(names, values)})
         if manifest.exists() and manifest.read_text() != spec:
-            raise ValueError(f"checkpoint: {folder} holds a sweep over a different grid")
+            raise ValueError(f"{checkpoint_name}: {folder} holds a sweep over a different grid")
         manifest.write_text(spec)
 
     results: dict[tuple, dict] = {}
