@@ -21,6 +21,8 @@ from ..cell.ecm import CellECM
 from ..params import A123_MOURA2011, SEI_BASHASH2011, SEI_RAMADASS2004, CellParameters
 
 VARIANTS = ("dfn", "no_rest_discharge", "bashash2011")
+#: Largest factor on k_n, and 1 / the smallest (four decades each way of Table 2.1's value).
+MAX_K_N_SCALE = 1e4
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,16 +63,17 @@ class CellCase:
 
 def scaled_cell(k_n_scale: float) -> CellParameters:
     """Table 2.1's cell with the anode rate constant k_n multiplied by ``k_n_scale``."""
-    s = as_float(k_n_scale, "k_n_scale", lo=0.0, lo_open=True, hi=1e4)
+    s = as_float(k_n_scale, "k_n_scale", lo=1.0 / MAX_K_N_SCALE, hi=MAX_K_N_SCALE)
     return dataclasses.replace(A123_MOURA2011, rate_constant_neg=A123_MOURA2011.rate_constant_neg * s)
 
 
 def cell_case(k_n_scale: float = 1.0, *, executor: Any = "process", progress: bool = False) -> CellCase:
-    """The Chapter 4 case with k_n scaled by ``k_n_scale`` (1: the shipped defaults).
+    """The Chapter 4 case with k_n scaled by ``k_n_scale`` (1: the shipped defaults; within
+    [1 / :data:`MAX_K_N_SCALE`, :data:`MAX_K_N_SCALE`]).
 
     Building a scaled case runs the DFN for the ECM and three 41 x 41 maps (seconds; cached).
     """
-    s = as_float(k_n_scale, "k_n_scale", lo=0.0, lo_open=True, hi=1e4)
+    s = as_float(k_n_scale, "k_n_scale", lo=1.0 / MAX_K_N_SCALE, hi=MAX_K_N_SCALE)
     if s == 1.0:
         from ..aging.build import default_film_map
         from ..cell.identify import default_ecm

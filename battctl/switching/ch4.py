@@ -43,10 +43,10 @@ from typing import Optional
 
 import numpy as np
 
-from .._validate import as_float, as_positive_int
+from .._validate import as_array, as_bool, as_choice, as_float, as_instance, as_positive_int
 from ..cell.ecm import CellECM
 from ..cell.options import DFNOptions, Mesh
-from .cases import CellCase
+from .cases import VARIANTS, CellCase
 from .ddp import DDPSolution, DDPSolver, soc_grid
 from .heuristic import HeuristicRule, extract_rule
 from .model import NM, SwitchedCells, Trajectory, simulate_schedule
@@ -131,12 +131,10 @@ class Ch4Options:
         as_float(self.dt_s, "dt_s", lo=0.0, lo_open=True)
         as_float(self.c_rate, "c_rate", lo=0.0, lo_open=True, hi=5.0)
         as_positive_int(self.family, "family")
-        if len(self.soc0) != 2:
-            raise ValueError(f"soc0: expected two cells' SOC, got {self.soc0!r}")
-        if not isinstance(self.dfn, DFNOptions):
-            raise TypeError(f"dfn: expected DFNOptions, got {type(self.dfn).__name__}")
-        if self.terminal not in ("hard", "soft"):
-            raise ValueError(f"terminal: expected 'hard' or 'soft', got {self.terminal!r}")
+        as_array(self.soc0, "soc0", shape=(2,), lo=0.0, hi=1.0)
+        as_instance(self.dfn, DFNOptions, "dfn")
+        as_choice(self.terminal, ("hard", "soft"), "terminal")
+        as_bool(self.progress, "progress")
 
     @classmethod
     def quick(cls) -> "Ch4Options":
@@ -144,6 +142,11 @@ class Ch4Options:
         1/360 grid (exact for those steps, as above), a 3 x 3 family and a 6-node DFN."""
         return cls(soc_step=1.0 / 360.0, dt_s=20.0, horizon_steps=450, family=3,
                    dfn=DFNOptions(mesh=Mesh(6, 4, 6, 6, 6), integrator="ida"))
+
+
+def _options(options: Optional["Ch4Options"]) -> "Ch4Options":
+    """``options``, validated (None: the thesis's sizes)."""
+    return Ch4Options() if options is None else as_instance(options, Ch4Options, "options")
 
 
 def _sei(variant: str):
@@ -166,6 +169,8 @@ def control_pack(variant: str = "dfn", *, cell: Optional[CellECM] = None, n_cell
     maps; ``cell`` must then be left unset); ``kwargs`` go to :class:`SwitchedCells`."""
     from ..aging.build import default_film_map
 
+    as_choice(variant, VARIANTS, "variant")
+    as_instance(case, CellCase, "case", optional=True)
     if case is not None:
         if cell is not None:
             raise ValueError("cell: a case brings its own ECM; leave cell unset")
@@ -217,13 +222,18 @@ def run_full(trajectory: Trajectory, pack_current_A, *, model=None, dfn: Optiona
     from ..cell.parallel import ParallelCells
     from ..params import A123_MOURA2011
 
-    opts = DFNOptions(integrator="ida") if dfn is None else dfn
+    as_instance(trajectory, Trajectory, "trajectory")
+    as_instance(model, DFN, "model", optional=True)
+    as_choice(variant, VARIANTS, "variant")
+    as_instance(case, CellCase, "case", optional=True)
+    i_pack = as_array(pack_current_A, "pack_current_A", ndim=1, shape=(trajectory.config.size,))
+    opts = DFNOptions(integrator="ida") if dfn is None else as_instance(dfn, DFNOptions, "dfn")
     if model is None and case is not None:
         model = case.dfn(variant, opts)
     if model is None:
         model = DFN(A123_MOURA2011, _sei(variant), opts)
     cfg = np.asarray(trajectory.config)
-    i0 = np.where(cfg != 0, np.asarray(pack_current_A, dtype=float), 0.0)
+    i0 = np.where(cfg != 0, i_pack, 0.0)
     pp = ParallelCells(model, trajectory.soc.shape[1])
     pp.rest_at(trajectory.soc[0])
     dt = float(trajectory.time_s[1] - trajectory.time_s[0])
@@ -338,7 +348,8 @@ def table_4_1(options: Optional[Ch4Options] = None, *, cell: Optional[CellECM] =
 
     from tqdm import tqdm
 
-    options = Ch4Options() if options is None else options
+    options = _options(options)
+    full_model = as_bool(full_model, "full_model")
     pack = control_pack(variant, cell=cell, dt_s=options.dt_s, case=case, **_terminal(options))
     i0 = pack_current(pack, options)
     t0 = time.perf_counter()
@@ -421,8 +432,9 @@ def discharge_case(options: Optional[Ch4Options] = None, *, cell: Optional[CellE
                    case: Optional[CellCase] = None) -> DischargeCase:
     """Optimal 1C discharge from ``soc0`` to ``soc_final`` (see the module docstring); ``options``
     gives the grid, step, C-rate and terminal condition (its ``soc0`` and horizon are not used)."""
-    options = Ch4Options() if options is None else options
-    soc0 = tuple(float(as_float(z, "soc0", lo=0.0, hi=1.0)) for z in soc0)
+    options = _options(options)
+    soc0 = tuple(float(z) for z in as_array(soc0, "soc0", shape=(2,), lo=0.0, hi=1.0))
+    full_model = as_bool(full_model, "full_model")
     soc_final = as_float(soc_final, "soc_final", lo=0.0, hi=1.0)
     # the soft reading keeps a penalty large enough that idling is never worth its film (one idle step
     # costs ~0.8 nm, against ~1e-3 nm of film saved)
@@ -492,7 +504,7 @@ class AlternativeMap:
 def alternative_maps(options: Optional[Ch4Options] = None, *, cell: Optional[CellECM] = None,
                      case: Optional[CellCase] = None) -> dict:
     """Optimal 1C charges on Fig. 4.10(a) ("no_rest_discharge") and (b) ("bashash2011")."""
-    options = Ch4Options() if options is None else options
+    options = _options(options)
     out = {}
     for v in ("no_rest_discharge", "bashash2011"):
         pack = control_pack(v, cell=cell, dt_s=options.dt_s, case=case, **_terminal(options))

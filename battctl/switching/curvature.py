@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validate import as_array, as_float
+from .._validate import as_array, as_axes, as_float, as_instance
 from ..aging.film_map import FilmMap
 
 
@@ -94,6 +94,9 @@ def plot_curvature(fmap: FilmMap, pack_current_A: float = -2.3, *, soc=None, axe
     """
     import matplotlib.pyplot as plt
 
+    as_instance(fmap, FilmMap, "fmap")
+    as_axes(axes, "axes", 2)
+    as_instance(title, str, "title")
     pack_current_A = as_float(pack_current_A, "pack_current_A")
     if pack_current_A >= 0.0:
         raise ValueError(f"pack_current_A: expected a charge current (< 0 A), got {pack_current_A}")

@@ -25,7 +25,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .._validate import as_float
+from .._validate import as_array, as_bool, as_float, as_instance, as_positive_int
 from ..cell.options import DFNOptions
 from .cases import CellCase
 from .ch4 import control_pack, delay_share, delayed_standard, film_resistance_ohm_m2, run_full, soc_gap, standard
@@ -35,6 +35,7 @@ from .model import NM
 
 HORIZON_S = 9000.0     #: 150 min, the thesis's horizon
 PACK_C_RATE = 0.5      #: pack current / (N x cell capacity): the thesis's 2.3 A into two 2.3 Ah cells
+MAX_FAMILY = 11        #: initial SOCs per axis at most (11^4 = 14,641 optimal trajectories for N = 4)
 
 
 @dataclass(frozen=True)
@@ -48,7 +49,8 @@ class NCellOptions:
     soc0 : float
         Initial SOC of every cell.
     family : int
-        Initial SOCs per axis over [0.1, 0.6] for the rule extraction (``family`` ** N states).
+        Initial SOCs per axis over [0.1, 0.6] for the rule extraction (``family`` ** N states; at most
+        :data:`MAX_FAMILY`).
     full_model : bool
         Replay the standard, DDP and rule schedules on N DFN cells.
     dfn : DFNOptions
@@ -71,8 +73,10 @@ class NCellOptions:
         step = self.soc_step
         if abs(z / step - round(z / step)) > 1e-9:
             raise ValueError(f"soc0: {z} is not a node of the {step:.4g} SOC grid")
-        if not isinstance(self.dfn, DFNOptions):
-            raise TypeError(f"dfn: expected DFNOptions, got {type(self.dfn).__name__}")
+        as_positive_int(self.family, "family", hi=MAX_FAMILY)
+        as_bool(self.full_model, "full_model")
+        as_instance(self.dfn, DFNOptions, "dfn")
+        as_bool(self.progress, "progress")
 
     @property
     def soc_step(self) -> float:
@@ -124,10 +128,14 @@ def _memory(solver: DDPSolver, policy: np.ndarray) -> int:
     return int(tabs + policy.nbytes + 2 * 8 * policy[0].size)
 
 
+def _options(options: Optional[NCellOptions]) -> NCellOptions:
+    return NCellOptions() if options is None else as_instance(options, NCellOptions, "options")
+
+
 def solve_n(n_cells: int, options: Optional[NCellOptions] = None, *, case: Optional[CellCase] = None,
             variant: str = "dfn") -> NCellResult:
     """DDP, standard, delayed standard and extracted rule for ``n_cells`` cells (see the module docstring)."""
-    options = NCellOptions() if options is None else options
+    options = _options(options)
     if not isinstance(n_cells, (int, np.integer)) or isinstance(n_cells, bool) or not 1 <= n_cells <= 4:
         raise ValueError(f"n_cells: the N-cell study runs 1 to 4 cells, got {n_cells!r}")
     pack = control_pack(variant, n_cells=int(n_cells), dt_s=options.dt_s, case=case, terminal="hard")
@@ -143,6 +151,9 @@ def solve_n(n_cells: int, options: Optional[NCellOptions] = None, *, case: Optio
     # with a constant pack current every charging step adds the same charge, so under the hard terminal
     # condition only states whose missing charge is a whole number of steps can reach the target
     feasible = [z for z in fam if np.isfinite(sol.value0[sol.nearest_index(z)])]
+    if not feasible:
+        raise ValueError(f"options: no state of the {options.family}-per-axis family reaches the target in whole "
+                         f"{options.dt_s:g}-s steps; choose another dt_s or family")
     rule = extract_rule(sol, np.array(feasible))
     t2 = time.perf_counter()
     trajs = {"standard": standard(pack, soc0, i0), "delayed": delayed_standard(pack, soc0, i0),
@@ -165,9 +176,12 @@ def ncell_study(ns: Sequence[int] = (2, 3, 4), options: Optional[NCellOptions] =
     """:func:`solve_n` for each N of ``ns`` on one grid."""
     from tqdm import tqdm
 
-    options = NCellOptions() if options is None else options
+    options = _options(options)
+    n_list = as_array(ns, "ns", ndim=1, min_size=1, lo=1, hi=4)
+    if np.any(n_list != np.round(n_list)):
+        raise ValueError(f"ns: expected whole numbers of cells (1 to 4), got {n_list.tolist()}")
     return [solve_n(int(n), options, case=case)
-            for n in tqdm(list(ns), desc="N cells", disable=None if options.progress else True)]
+            for n in tqdm(n_list, desc="N cells", disable=None if options.progress else True)]
 
 
 def ncell_lines(results: Sequence[NCellResult], label: str = "") -> list[str]:

@@ -20,8 +20,10 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .cases import cell_case
-from .ch4 import THESIS, Ch4Options, alternative_maps, discharge_case, pack_current, table_4_1
+from .._validate import as_array, as_float, as_instance
+from ..aging.film_map import FilmMap
+from .cases import MAX_K_N_SCALE, cell_case
+from .ch4 import THESIS, Ch4Options, _options, alternative_maps, discharge_case, pack_current, table_4_1
 from .curvature import relative_current_curvature
 
 #: The k_n factors of the full study (1 = Table 2.1).
@@ -95,8 +97,10 @@ class KnSensitivity:
 
 def mean_curvature_pct(fmap, pack_current_A: float) -> float:
     """Mean relative curvature in current at ``pack_current_A`` over SOC 0.1-0.95 [%]."""
+    as_instance(fmap, FilmMap, "fmap")
+    i = as_float(pack_current_A, "pack_current_A", lo=float(fmap.current_A[0]), hi=float(fmap.current_A[-1]))
     z = np.linspace(0.1, 0.95, 18)
-    return float(np.mean(relative_current_curvature(fmap, z, [pack_current_A])) * 100.0)
+    return float(np.mean(relative_current_curvature(fmap, z, [i])) * 100.0)
 
 
 def kn_sensitivity(scales: Sequence[float] = SCALES, options: Optional[Ch4Options] = None, *,
@@ -106,17 +110,16 @@ def kn_sensitivity(scales: Sequence[float] = SCALES, options: Optional[Ch4Option
     Parameters
     ----------
     scales : sequence of float
-        Factors on Table 2.1's k_n (each in (0, 1e4]).
+        Factors on Table 2.1's k_n (each in [1e-4, 1e4]: :data:`battctl.switching.cases.MAX_K_N_SCALE`).
     options : Ch4Options, optional
         Sizes (default: the thesis's); the full model is not run here (see :func:`battctl.switching.study`).
     executor : where the maps of a new factor are built (:func:`battctl.sweep.sweep`).
     """
     from tqdm import tqdm
 
-    options = Ch4Options() if options is None else options
-    scales = [float(s) for s in scales]
-    if not scales:
-        raise ValueError("scales: give at least one k_n factor")
+    options = _options(options)
+    scales = [float(s) for s in as_array(scales, "scales", ndim=1, min_size=1, lo=1.0 / MAX_K_N_SCALE,
+                                         hi=MAX_K_N_SCALE)]
     rows, tables = [], {}
     for s in tqdm(scales, desc="k_n sensitivity", disable=None if options.progress else True):
         case = cell_case(s, executor=executor)

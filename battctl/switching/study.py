@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
+from .._validate import as_bool, as_path
 from ..cell.options import DFNOptions, Mesh
 from . import ch4, ncells
 from .cases import cell_case
@@ -54,6 +55,7 @@ def _table_dict(tab: ch4.Table41) -> dict:
 def run(quick: bool = True, *, out: Optional[Path] = None, progress: bool = True) -> Ch4Study:
     """Run the Chapter 4 study (see the module docstring); ``out`` receives ``report.txt``,
     ``results.json`` and the figures, updated after every section."""
+    quick, progress, out = as_bool(quick, "quick"), as_bool(progress, "progress"), as_path(out, "out")
     opts = ch4.Ch4Options.quick() if quick else ch4.Ch4Options()
     opts = dataclasses.replace(opts, progress=progress)
     scales = QUICK_SCALES if quick else SCALES
@@ -64,7 +66,6 @@ def run(quick: bool = True, *, out: Optional[Path] = None, progress: bool = True
     study = Ch4Study()
     results: dict = {"quick": quick}
     if out is not None:
-        out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
 
     def save():
