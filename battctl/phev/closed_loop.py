@@ -49,7 +49,7 @@ from typing import Optional
 import numpy as np
 
 from .. import _core
-from .._validate import as_array, as_float
+from .._validate import as_array, as_choice, as_float
 from ..aging import FilmMap
 from ..dp.policy import SDPPolicy
 from ..errors import FallbackWarning, Interrupted, NoAdmissibleControlError, SolverError
@@ -106,10 +106,8 @@ class PolicyController:
                             f"got {type(problem).__name__}")
         if not isinstance(policy, SDPPolicy):
             raise TypeError(f"policy: expected SDPPolicy, got {type(policy).__name__}")
-        if mode not in MODES:
-            raise ValueError(f"mode: expected one of {MODES}, got {mode!r}")
-        if candidates not in CANDIDATES:
-            raise ValueError(f"candidates: expected one of {CANDIDATES}, got {candidates!r}")
+        as_choice(mode, MODES, "mode")
+        as_choice(candidates, CANDIDATES, "candidates")
         solver = problem.solver
         if len(policy.axes) != len(solver.axes) or not all(
                 a.shape == b.shape and np.array_equal(a, b) for a, b in zip(policy.axes, solver.axes)):

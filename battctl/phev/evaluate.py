@@ -29,7 +29,7 @@ import numpy as np
 
 from .. import _core
 from .._threads import get_num_threads
-from .._validate import as_float, as_positive_int
+from .._validate import as_array, as_float, as_positive_int
 from ..vehicle.simulate import ELECTRICITY_USD_PER_KWH, GALLON_L, GASOLINE_USD_PER_GAL, GRID_EFFICIENCY
 from .closed_loop import PolicyController
 from .problem import PHEVProblem
@@ -90,6 +90,15 @@ def cycles_required(values, a: float = 0.05, b: float = 0.95) -> int:
         raise ValueError("values: the mean is zero; a relative accuracy is undefined")
     z = float(norm.ppf(0.5 * (b + 1.0)))
     return int(np.ceil((float(np.std(x, ddof=1)) / (abs(m) * a) * z) ** 2))
+
+
+def _required(values, a: float, b: float) -> Optional[int]:
+    """:func:`cycles_required`, or None where eq. E.2 is undefined (fewer than two values, a non-finite one,
+    or a zero mean: e.g. a library whose every cycle failed at its first step)."""
+    x = np.asarray(values, dtype=float)
+    if x.size < 2 or not np.all(np.isfinite(x)) or float(np.mean(x)) == 0.0:
+        return None
+    return cycles_required(x, a, b)
 
 
 def trip_totals_to_metrics(distance_m, fuel_g, chemical_J, cell_ah, film_m, fuel_density_g_L: float,
@@ -253,9 +262,13 @@ def evaluate(problem: PHEVProblem, policy, library, *, plant: str = "ecm", dfn=N
     if library.dt_s != problem.powertrain.vehicle.time_step_s:
         raise ValueError(f"library: sampled every {library.dt_s} s, the powertrain steps {problem.powertrain.vehicle.time_step_s} s")
     pt = problem.powertrain
-    s0 = np.full(n, pt.soc_max) if soc0 is None else np.broadcast_to(np.asarray(soc0, dtype=float), (n,)).copy()
-    if not np.all((s0 >= 0) & (s0 <= 1)):
-        raise ValueError("soc0: every initial SOC must lie in [0, 1]")
+    if soc0 is None:
+        s0 = np.full(n, pt.soc_max)
+    else:
+        s0 = as_array(np.atleast_1d(soc0), "soc0", ndim=1, lo=0.0, hi=1.0)
+        if s0.size not in (1, n):
+            raise ValueError(f"soc0: expected one SOC or one per cycle ({n}), got {s0.size}")
+        s0 = np.broadcast_to(s0, (n,)).copy()
     chunk = as_positive_int(chunk, "chunk")
     nt = get_num_threads() if nthreads is None else as_positive_int(nthreads, "nthreads")
     model = _dfn_args(dfn)[0] if plant == "dfn" else None
@@ -306,8 +319,8 @@ def evaluate(problem: PHEVProblem, policy, library, *, plant: str = "ecm", dfn=N
             bar.update(c1 - c0)
             if stop is not None and done >= stop.min_cycles:
                 vals = _metrics(rows[:done], pt)[stop.metric]
-                n_req = cycles_required(vals, stop.a, stop.b)
-                if done >= n_req:
+                n_req = _required(vals, stop.a, stop.b)
+                if n_req is not None and done >= n_req:
                     break
     finally:
         bar.close()
@@ -315,8 +328,8 @@ def evaluate(problem: PHEVProblem, policy, library, *, plant: str = "ecm", dfn=N
             pool.shutdown(cancel_futures=True)
     rows = rows[:done]
     met = _metrics(rows, pt)
-    if n_req is None and done >= 2:
-        n_req = cycles_required(met["energy_cost_usd"], 0.05, 0.95)
+    if n_req is None:
+        n_req = _required(met["energy_cost_usd"], 0.05, 0.95)
     ds = xr.Dataset({k: ("cycle", np.asarray(v)) for k, v in met.items()}, coords={"cycle": np.arange(done)})
     ds.attrs.update(plant=plant, control_mode=ctrl.mode, candidates=ctrl.candidates, policy=ctrl.spec.label(),
                     library_seed=str(library.seed), n_cycles_library=n, n_required_a05_b95=int(n_req or 0),

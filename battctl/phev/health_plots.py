@@ -15,8 +15,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from .._validate import as_array, as_axes, as_bool, as_choice, as_float, as_instance
 from .problem import PHEVGrid
-from .tradeoff import PARETO_SOC0
+from .tradeoff import HEALTHS, PARETO_SOC0
 
 #: The thesis's words for each figure, printed beside ours.
 THESIS_SAYS = {
@@ -45,6 +46,9 @@ def structure_runs(health: str, alphas: Sequence[float], speed_m_s=None, *, grid
     from .tradeoff import _film_map, point_policy, sei_parameters
     from .strategies import grid_key, two_ftp72
 
+    as_choice(health, HEALTHS, "health")
+    alphas = as_array(alphas, "alphas", ndim=1, min_size=1, lo=0.0, hi=1.0)
+    cache = as_bool(cache, "cache")
     g = PHEVGrid() if grid is None else grid
     lv = grid_key(g)
     v = two_ftp72() if speed_m_s is None else speed_m_s
@@ -58,8 +62,18 @@ def structure_runs(health: str, alphas: Sequence[float], speed_m_s=None, *, grid
     return out
 
 
-def _runs(runs: dict):
-    return [(a, r) for a, r in runs.items() if not isinstance(a, str)]
+def _runs(runs: dict) -> list:
+    """The (alpha, (SimulationResult, LoopRecord)) items of :func:`structure_runs`' dict, validated."""
+    from ..vehicle.simulate import SimulationResult
+
+    as_instance(runs, dict, "runs")
+    out = [(a, r) for a, r in runs.items() if not isinstance(a, str)]
+    if not out:
+        raise ValueError("runs: no (alpha, run) items (the dict structure_runs returns)")
+    for a, r in out:
+        if not (isinstance(r, tuple) and len(r) == 2 and isinstance(r[0], SimulationResult)):
+            raise TypeError(f"runs[{a!r}]: expected (SimulationResult, LoopRecord) of structure_runs, got {r!r}")
+    return out
 
 
 def describe(runs: dict, cs_threshold: float = 0.3):
@@ -70,6 +84,7 @@ def describe(runs: dict, cs_threshold: float = 0.3):
     per km [m/km] (the DFN's)."""
     import pandas as pd
 
+    cs_threshold = as_float(cs_threshold, "cs_threshold", lo=0.0, hi=1.0)
     rows = []
     for a, (sim, _) in _runs(runs):
         soc = np.r_[sim.soc, sim.soc_final]
@@ -95,9 +110,11 @@ def plot_soc(runs: dict, title: str = "SOC on 2 x FTP-72, DFN plant (cf. Fig. 3.
     """Figs. 3.16 / 3.20: SOC against time per alpha."""
     import matplotlib.pyplot as plt
 
-    if ax is None:
+    items = _runs(runs)
+    as_instance(title, str, "title")
+    if as_axes(ax, "ax") is None:
         _, ax = plt.subplots(figsize=(8, 3.5))
-    for a, (sim, _) in _runs(runs):
+    for a, (sim, _) in items:
         ax.plot(np.r_[sim.time_s, sim.time_s[-1] + sim.dt_s], np.r_[sim.soc, sim.soc_final], label=f"alpha = {a:g}")
     ax.axhline(0.3, color="0.6", lw=0.8, ls=":")
     ax.set_xlabel("time [s]")
@@ -111,14 +128,17 @@ def plot_operating_points(runs: dict, film_map=None, ax=None):
     """Fig. 3.17: the (SOC, cell current) of every step of each run on the film-growth map (log10 of the rate)."""
     import matplotlib.pyplot as plt
 
-    fm = runs.get("film_map") if film_map is None else film_map
-    if ax is None:
+    from ..aging import FilmMap
+
+    items = _runs(runs)
+    fm = as_instance(runs.get("film_map") if film_map is None else film_map, FilmMap, "film_map", optional=True)
+    if as_axes(ax, "ax") is None:
         _, ax = plt.subplots(figsize=(7, 4.5))
     if fm is not None:
         r = np.log10(np.clip(np.asarray(fm.rate_m_s), 1e-18, None))
         cs = ax.contourf(fm.soc, fm.current_A, r.T, levels=20, cmap="viridis", alpha=0.8)
         ax.figure.colorbar(cs, ax=ax, label="log10 film growth rate [m/s]")
-    for k, (a, (sim, _)) in enumerate(_runs(runs)):
+    for k, (a, (sim, _)) in enumerate(items):
         ax.plot(sim.soc, sim.cell_current_A, ".", ms=2, color=f"C{k + 1}", alpha=0.5, label=f"alpha = {a:g}")
     ax.set_xlabel("SOC")
     ax.set_ylabel("cell current [A] (> 0 discharge)")
@@ -131,8 +151,9 @@ def plot_power_distributions(runs: dict):
     """Fig. 3.21: histograms of engine power (when on) and pack power per alpha."""
     import matplotlib.pyplot as plt
 
+    items = _runs(runs)
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.5))
-    for a, (sim, _) in _runs(runs):
+    for a, (sim, _) in items:
         pe = sim.engine_torque_Nm * sim.omega_e_mid / 1e3
         axes[0].hist(pe[pe > 1e-3], bins=40, histtype="step", density=True, label=f"alpha = {a:g}")
         axes[1].hist(sim.battery_power_W / 1e3, bins=60, histtype="step", density=True, label=f"alpha = {a:g}")

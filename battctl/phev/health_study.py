@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Optional
 
+from .._validate import as_bool, as_choice, as_instance, as_path, as_positive_int
 from .problem import PHEVGrid
 
 
@@ -79,13 +79,20 @@ def run(quick: bool = False, healths=("film", "ah"), *, directory=None, executor
     table : bool
         Also build Table 3.2 (needs "film").
     """
-    from .tradeoff import pareto
+    from .studies import MAX_CYCLES
+    from .tradeoff import HEALTHS, pareto
     from .table32 import table_3_2
 
+    quick, table = as_bool(quick, "quick"), as_bool(table, "table")
+    if isinstance(healths, str) or not isinstance(healths, (list, tuple)) or not healths:
+        raise TypeError(f"healths: expected a non-empty list or tuple of {HEALTHS}, got {healths!r}")
+    for h in healths:
+        as_choice(h, HEALTHS, "healths")
+    as_instance(grid, PHEVGrid, "grid", optional=True)
     g = grid if grid is not None else (PHEVGrid.coarse() if quick else PHEVGrid())
-    n = n_cycles if n_cycles is not None else (30 if quick else 1000)
+    n = as_positive_int(n_cycles, "n_cycles", hi=MAX_CYCLES) if n_cycles is not None else (30 if quick else 1000)
     step = 0.05 if quick else 0.01
-    root = None if directory is None else Path(directory)
+    root = as_path(directory, "directory")
     t0 = time.perf_counter()
     sets = {}
     for h in healths:

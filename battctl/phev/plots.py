@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validate import as_dataset, as_instance, as_positive_int
 from .closed_loop import running_cost_usd
+from .strategies import StrategyComparison
 
 _NAMES = {"blended": "blended", "cdcs": "CDCS"}
 
@@ -13,6 +15,7 @@ def plot_running_cost(comparison):
     """Fig. 3.3: cumulative total (solid), fuel (dashed) and electricity (dotted) cost [USD]."""
     import matplotlib.pyplot as plt
 
+    as_instance(comparison, StrategyComparison, "comparison")
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, (key, sim) in enumerate(comparison.sims.items()):
         fuel, elec = running_cost_usd(sim)
@@ -32,6 +35,7 @@ def plot_soc(comparison):
     """Fig. 3.4: SOC against time for both strategies."""
     import matplotlib.pyplot as plt
 
+    as_instance(comparison, StrategyComparison, "comparison")
     fig, ax = plt.subplots(figsize=(7, 3.5))
     for key, sim in comparison.sims.items():
         ax.plot(np.r_[sim.time_s, sim.time_s[-1] + sim.dt_s], np.r_[sim.soc, sim.soc_final], label=_NAMES[key])
@@ -43,9 +47,24 @@ def plot_soc(comparison):
     return fig
 
 
+def _powertrain(powertrain):
+    from ..vehicle import Powertrain
+
+    return as_instance(powertrain, Powertrain, "powertrain")
+
+
+def _levels(n) -> int:
+    n = as_positive_int(n, "n", hi=2000)
+    if n < 2:
+        raise ValueError(f"n: expected at least 2 levels, got {n}")
+    return n
+
+
 def bsfc_grid(powertrain, n: int = 80):
-    """(omega [rad/s], torque [N m], BSFC [g/kWh] masked above full load) for contour plots."""
-    vp, eng = powertrain.vehicle, powertrain.maps.engine
+    """(omega [rad/s], torque [N m], BSFC [g/kWh] masked above full load) for contour plots (``n`` x ``n``,
+    ``n`` from 2 to 2000)."""
+    vp, eng = _powertrain(powertrain).vehicle, powertrain.maps.engine
+    n = _levels(n)
     w = np.linspace(vp.engine_idle_rad_s, vp.engine_max_rad_s, n)
     tmax = eng.max_torque_Nm(w)
     t = np.linspace(1.0, float(np.max(tmax)), n)
@@ -55,8 +74,9 @@ def bsfc_grid(powertrain, n: int = 80):
 
 
 def optimal_operating_line(powertrain, n: int = 60):
-    """The fuel-optimal (omega, torque) for each brake power: the dashed line of Fig. 3.5."""
-    vp, eng = powertrain.vehicle, powertrain.maps.engine
+    """The fuel-optimal (omega, torque) for each of ``n`` (2 to 2000) brake powers: the dashed line of Fig. 3.5."""
+    vp, eng = _powertrain(powertrain).vehicle, powertrain.maps.engine
+    n = _levels(n)
     w = np.linspace(vp.engine_idle_rad_s, vp.engine_max_rad_s, 300)
     tmax = eng.max_torque_Nm(w)
     pmax = float(np.max(w * tmax))
@@ -74,6 +94,7 @@ def plot_operating_points(comparison, powertrain):
     """Fig. 3.5: engine operating points (engine on) of each strategy on the BSFC map."""
     import matplotlib.pyplot as plt
 
+    as_instance(comparison, StrategyComparison, "comparison")
     W, T, bsfc, tmax = bsfc_grid(powertrain)
     wl, tl = optimal_operating_line(powertrain)
     rpm = 60 / (2 * np.pi)
@@ -97,9 +118,12 @@ def plot_operating_points(comparison, powertrain):
 
 
 def plot_beta_sweep(ds, cdcs):
-    """Fig. 3.7: SOC on 2 x FTP-72 for the blended policies of each beta, and CDCS."""
+    """Fig. 3.7: SOC on 2 x FTP-72 for the blended policies of each beta, and CDCS (the datasets of
+    :func:`battctl.phev.strategies.beta_sweep`)."""
     import matplotlib.pyplot as plt
 
+    as_dataset(ds, "ds", variables=("soc",), dims=("beta",))
+    as_dataset(cdcs, "cdcs", variables=("soc",))
     fig, ax = plt.subplots(figsize=(7, 4))
     soc = ds["soc"].squeeze()
     t = np.arange(soc.shape[-1])

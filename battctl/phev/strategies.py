@@ -19,7 +19,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .._validate import as_float, as_positive_int
+from .._validate import as_array, as_bool, as_choice, as_float, as_instance, as_positive_int
 from .closed_loop import running_cost_usd, simulate_policy, trip_metrics
 from .costs import CDCS_SOC_THRESHOLD, ETA_GRID
 from .problem import CostSpec, PHEVGrid, PHEVProblem, build_problem
@@ -134,8 +134,8 @@ def compare_strategies(problem: PHEVProblem, speed_m_s=None, soc0: float = DEFAU
     Parameters
     ----------
     problem : PHEVProblem
-    speed_m_s : array_like, optional
-        Speed trace [m/s]; default :func:`two_ftp72`.
+    speed_m_s : array_like or DriveCycle, optional
+        Speed trace [m/s] that moves; default :func:`two_ftp72`.
     soc0 : float
         Initial SOC of both runs.
     beta : float
@@ -150,9 +150,24 @@ def compare_strategies(problem: PHEVProblem, speed_m_s=None, soc0: float = DEFAU
     mode : str
         Controller mode (:class:`battctl.phev.closed_loop.PolicyController`).
     """
-    v = two_ftp72() if speed_m_s is None else speed_m_s
+    from ..cycles import DriveCycle
+
+    as_instance(problem, PHEVProblem, "problem")
+    if speed_m_s is None:
+        v = two_ftp72()
+    elif isinstance(speed_m_s, DriveCycle):
+        v = speed_m_s.speed_m_s
+    else:
+        v = as_array(speed_m_s, "speed_m_s", ndim=1, min_size=2, lo=0.0)
+    if not np.any(v > 0):
+        raise ValueError("speed_m_s: the trace never moves (the per-km metrics need a distance)")
     soc0 = as_float(soc0, "soc0", lo=0.0, hi=1.0)
-    cd = CostSpec("cdcs") if cdcs is None else cdcs
+    cd = CostSpec("cdcs") if cdcs is None else as_instance(cdcs, CostSpec, "cdcs")
+    cache = as_bool(cache, "cache")
+    if isinstance(plant, str):
+        as_choice(plant, ("ecm",), "plant")
+    elif not callable(plant):
+        raise TypeError(f"plant: expected 'ecm' or a callable soc0 -> plant, got {type(plant).__name__}")
     if cd.kind != "cdcs":
         raise ValueError(f"cdcs: expected a CostSpec of kind 'cdcs', got {cd.kind!r}")
     pols, sims, loops, mets = {}, {}, {}, {}
@@ -178,15 +193,20 @@ def long_trip_comparison(problem: PHEVProblem, trips: Optional[dict] = None, soc
                          **kw) -> dict:
     """:func:`compare_strategies` on each long trip (default :data:`LONG_TRIPS`, from a full pack).
 
-    Returns ``{name: StrategyComparison}``; keywords go to :func:`compare_strategies`.
+    ``trips``: name -> (cycle name, repetitions).  Returns ``{name: StrategyComparison}``; keywords go to
+    :func:`compare_strategies`.
     """
     from .. import cycles as bc
 
-    trips = LONG_TRIPS if trips is None else trips
+    as_instance(problem, PHEVProblem, "problem")
+    trips = LONG_TRIPS if trips is None else as_instance(trips, dict, "trips")
+    for name, trip in trips.items():
+        if not (isinstance(trip, (list, tuple)) and len(trip) == 2 and isinstance(trip[0], str)):
+            raise TypeError(f"trips[{name!r}]: expected (cycle name, repetitions), got {trip!r}")
+        as_positive_int(trip[1], f"trips[{name!r}] repetitions", hi=100)
     out = {}
     for name, (cyc, reps) in trips.items():
-        out[name] = compare_strategies(problem, bc.load_cycle(cyc).repeat(as_positive_int(reps, "reps")).speed_m_s,
-                                       soc0, **kw)
+        out[name] = compare_strategies(problem, bc.load_cycle(cyc).repeat(int(reps)).speed_m_s, soc0, **kw)
     return out
 
 
@@ -205,6 +225,9 @@ def generation_break_even(powertrain) -> dict:
     dict
         ``beta`` and its factors ``engine_marginal``, ``mg1``, ``battery``, ``eta_grid``.
     """
+    from ..vehicle import Powertrain
+
+    as_instance(powertrain, Powertrain, "powertrain")
     e = float(powertrain.maps.engine.indicated_efficiency)
     m1 = powertrain.maps.mg1
     _, t = m1.efficiency.grids
@@ -218,7 +241,7 @@ def generation_break_even(powertrain) -> dict:
 
 def grid_key(grid: PHEVGrid) -> str:
     """A PHEVGrid as a string (a sweep coordinate): its levels joined by commas, then its SOC marks."""
-    d = asdict(grid)
+    d = asdict(as_instance(grid, PHEVGrid, "grid"))
     marks = d.pop("soc_marks")
     return ",".join(f"{v:g}" for v in d.values()) + ";" + ",".join(f"{m:g}" for m in marks)
 
@@ -267,10 +290,9 @@ def beta_sweep(grid: Optional[PHEVGrid] = None, betas: Sequence[float] = BETA_SW
     from ..sweep import sweep
 
     g = PHEVGrid() if grid is None else grid
-    betas = [as_float(b, "betas", lo=0.0) for b in betas]
-    as_positive_int(len(betas), "len(betas)")
-    common = {"levels": [grid_key(g)], "soc0": [float(soc0)], "cache": [int(bool(cache))],
-              "reps": [as_positive_int(reps, "reps")]}
+    betas = [float(b) for b in as_array(betas, "betas", ndim=1, min_size=1, lo=0.0)]
+    common = {"levels": [grid_key(g)], "soc0": [as_float(soc0, "soc0", lo=0.0, hi=1.0)],
+              "cache": [int(as_bool(cache, "cache"))], "reps": [as_positive_int(reps, "reps", hi=100)]}
     ds = sweep(beta_point, {"beta": betas, "kind": ["blended"], **common}, executor=executor, progress=progress,
                on_error="raise")
     cd = sweep(beta_point, {"beta": [0.0], "kind": ["cdcs"], **common}, executor=executor, progress=progress,

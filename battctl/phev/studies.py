@@ -42,7 +42,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .._validate import as_float, as_positive_int
+from .._validate import as_array, as_bool, as_choice, as_dataset, as_float, as_path, as_positive_int
+from ..cycles.sample import as_seed
 from ..pack.pack import TABLE_3_1, pack_for_energy
 from .costs import BETA_THESIS
 from .problem import CostSpec, PHEVGrid, PHEVProblem, build_problem
@@ -53,6 +54,10 @@ PRICE_BETAS: tuple = (0.4, 0.6, 0.8, 1.0, 1.2, 1.6)    # Sec. 3.3.4 (Fig. 3.6's 
 STRATEGIES: tuple = ("blended", "cdcs")
 STUDY_SOC0 = 0.95
 STUDY_SEED = 33
+MAX_CYCLES = 100_000   #: cycles per library at most (the thesis's studies use 1,000)
+#: Longest trip distance [km] of the trip-distance study: what every cycle of the chain without its
+#: vehicle-off state covers within the sampler's day (the thesis's longest is 100 km)
+MAX_TRIP_KM = 300.0
 KEEP = ("energy_cost_usd", "fuel_usd", "electricity_usd", "usd_per_100km", "mj_per_100km", "distance_km",
         "fuel_g", "electricity_kWh", "soc_final", "time_in_cs_s", "engine_starts", "relaxed_steps", "steps",
         "ah_per_km", "film_growth_m_per_km", "status")
@@ -75,10 +80,11 @@ def size_problem(energy_kWh: float, grid: Optional[PHEVGrid] = None, chain=None)
 
 
 def study_library(chain, n: int = 1000, seed: int = STUDY_SEED, distance_km: Optional[float] = None):
-    """The first ``n`` moving cycles drawn from ``chain`` (cycle i depends only on the seed and i)."""
+    """The first ``n`` moving cycles drawn from ``chain`` (cycle i depends only on the seed and i;
+    ``n`` at most :data:`MAX_CYCLES`)."""
     from ..cycles import sample_cycles
 
-    n = as_positive_int(n, "n")
+    n = as_positive_int(n, "n", hi=MAX_CYCLES)
     m = n + n // 4 + 10
     while True:
         lib = sample_cycles(chain, m, seed=seed, distance_km=distance_km)
@@ -88,9 +94,7 @@ def study_library(chain, n: int = 1000, seed: int = STUDY_SEED, distance_km: Opt
 
 
 def _sizes(sizes) -> list:
-    out = [as_float(s, "sizes", lo=0.0, lo_open=True) for s in sizes]
-    if not out:
-        raise ValueError("sizes: no pack sizes given")
+    out = [float(s) for s in as_array(sizes, "sizes", ndim=1, min_size=1)]
     for s in out:
         if s not in TABLE_3_1:
             raise ValueError(f"sizes: {s:g} kWh is not a Table 3.1 size ({', '.join(str(k) for k in SIZES_KWH)})")
@@ -186,7 +190,8 @@ def trip_distance_study(sizes: Sequence[float] = SIZES_KWH, distances_km: Sequen
                         n_cycles: int = 300, seed: int = STUDY_SEED, beta: float = BETA_THESIS, plant: str = "ecm",
                         grid: Optional[PHEVGrid] = None, soc0: float = STUDY_SOC0, directory=None, cache: bool = True,
                         executor="serial", progress: bool = True, cdcs: Optional[CostSpec] = None):
-    """Sec. 3.3.3 / Figs. 3.9-3.10: the size study on cycles driven to each of ``distances_km`` and cut there.
+    """Sec. 3.3.3 / Figs. 3.9-3.10: the size study on cycles driven to each of ``distances_km`` (at most
+    :data:`MAX_TRIP_KM`) and cut there.
 
     ``n_cycles`` per distance (default 300: the paired saving's standard error stays below 0.1 point, see
     :func:`blending_saving`).  Other parameters as :func:`battery_size_study`.
@@ -198,9 +203,8 @@ def trip_distance_study(sizes: Sequence[float] = SIZES_KWH, distances_km: Sequen
     """
     g = PHEVGrid() if grid is None else grid
     sz = _sizes(sizes)
-    d = [as_float(x, "distances_km", lo=0.0, lo_open=True) for x in distances_km]
-    if not d:
-        raise ValueError("distances_km: no distances given")
+    d = [as_float(float(x), "distances_km", lo=0.0, lo_open=True, hi=MAX_TRIP_KM)
+         for x in as_array(distances_km, "distances_km", ndim=1, min_size=1)]
     beta = as_float(beta, "beta", lo=0.0)
     return _run("distance", cdcs, sz, [beta], d, g, n_cycles, seed, plant, soc0, directory, progress, executor, cache)
 
@@ -222,15 +226,14 @@ def price_study(sizes: Sequence[float] = SIZES_KWH, betas: Sequence[float] = PRI
     """
     g = PHEVGrid() if grid is None else grid
     sz = _sizes(sizes)
-    b = [as_float(x, "betas", lo=0.0, lo_open=True) for x in betas]
-    if not b:
-        raise ValueError("betas: no energy price ratios given")
+    b = [as_float(float(x), "betas", lo=0.0, lo_open=True) for x in as_array(betas, "betas", ndim=1, min_size=1)]
     return _run("price", cdcs, sz, b, None, g, n_cycles, seed, plant, soc0, directory, progress, executor, cache)
 
 
 def reprice(ds, beta: float):
     """Trip metrics re-priced at ``beta`` (gasoline price scaled by beta / 0.8, electricity price kept)."""
     f = as_float(beta, "beta", lo=0.0) / BETA_THESIS
+    as_dataset(ds, "ds", variables=("fuel_usd", "electricity_usd", "distance_km"))
     out = ds.copy()
     out["fuel_usd"] = ds["fuel_usd"] * f
     out["energy_cost_usd"] = out["fuel_usd"] + ds["electricity_usd"]
@@ -249,7 +252,8 @@ def _sweep(varying: dict, const: dict, directory, executor, progress):
     grid = {**varying, **{k: [v] for k, v in const.items()}}
     total = int(np.prod([len(v) for v in varying.values()]))
     read = 0 if directory is None or not Path(directory).is_dir() else len(list(Path(directory).glob("p_*.npz")))
-    raw = sweep(study_point, grid, executor=executor, checkpoint=directory, progress=progress, on_error="raise")
+    raw = sweep(study_point, grid, executor=executor, checkpoint=directory, progress=progress, on_error="raise",
+                checkpoint_name="directory")
     out = xr.Dataset({v: (tuple(grid) + ("cycle",), raw[v].values) for v in KEEP},
                      coords={k: raw[k].values for k in varying})
     out.attrs.update(points_run=total - min(read, total), points_read=min(read, total))
@@ -265,16 +269,15 @@ def _run(kind, cdcs, sizes, betas, distances, grid, n_cycles, seed, plant, soc0,
 
     from .strategies import grid_key
 
-    if plant not in ("ecm", "dfn"):
-        raise ValueError(f"plant: expected 'ecm' or 'dfn', got {plant!r}")
+    as_choice(plant, ("ecm", "dfn"), "plant")
     cdcs = CostSpec("cdcs") if cdcs is None else cdcs
     if not isinstance(cdcs, CostSpec):
         raise TypeError(f"cdcs: expected a CostSpec, got {type(cdcs).__name__}")
     t0 = time.perf_counter()
-    const = {"levels": grid_key(grid), "n_cycles": as_positive_int(n_cycles, "n_cycles"), "seed": int(seed),
-             "plant": plant, "soc0": as_float(soc0, "soc0", lo=0.0, hi=1.0),
-             "cdcs": json.dumps(asdict(cdcs), sort_keys=True), "cache": int(bool(cache))}
-    root = None if directory is None else Path(directory)
+    const = {"levels": grid_key(grid), "n_cycles": as_positive_int(n_cycles, "n_cycles", hi=MAX_CYCLES),
+             "seed": as_seed(seed), "plant": plant, "soc0": as_float(soc0, "soc0", lo=0.0, hi=1.0),
+             "cdcs": json.dumps(asdict(cdcs), sort_keys=True), "cache": int(as_bool(cache, "cache"))}
+    root = as_path(directory, "directory")
     sub = (lambda name: None) if root is None else (lambda name: root / name)   # noqa: E731
     if kind == "size":
         out = _sweep({"size_kWh": sizes, "strategy": list(STRATEGIES)}, {**const, "beta": betas[0], "trip_km": 0.0},
@@ -319,8 +322,9 @@ def blending_saving(ds, metric: str = "energy_cost_usd", kind: str = "mean") -> 
     -------
     (xarray.DataArray, xarray.DataArray)
     """
-    if kind not in ("mean", "per_trip"):
-        raise ValueError(f"kind: expected 'mean' or 'per_trip', got {kind!r}")
+    as_choice(kind, ("mean", "per_trip"), "kind")
+    as_dataset(ds, "ds", dims=("cycle",), strategies=("blended", "cdcs"))
+    as_choice(metric, [str(v) for v in ds.data_vars], "metric")
     b, c = ds[metric].sel(strategy="blended"), ds[metric].sel(strategy="cdcs")
     ok = np.isfinite(b) & np.isfinite(c)
     b, c = b.where(ok), c.where(ok)
@@ -335,4 +339,5 @@ def blending_saving(ds, metric: str = "energy_cost_usd", kind: str = "mean") -> 
 
 def depletion_share(ds, threshold_s: float = 0.0):
     """Share of cycles with more than ``threshold_s`` in charge sustenance (SOC below 0.3) per point."""
-    return (ds["time_in_cs_s"] > threshold_s).mean("cycle")
+    as_dataset(ds, "ds", variables=("time_in_cs_s",), dims=("cycle",))
+    return (ds["time_in_cs_s"] > as_float(threshold_s, "threshold_s")).mean("cycle")

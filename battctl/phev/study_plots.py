@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .studies import blending_saving
+from .._validate import as_choice, as_dataset
+from .studies import STRATEGIES, blending_saving
 
 _NAMES = {"blended": "blended", "cdcs": "CDCS"}
 
@@ -14,6 +15,11 @@ def plot_size_boxes(ds, metrics=("usd_per_100km", "mj_per_100km")):
     """Fig. 3.8: box plots per pack and strategy (whiskers 1.5 IQR, x the mean, no outliers drawn)."""
     import matplotlib.pyplot as plt
 
+    as_dataset(ds, "ds", dims=("size_kWh", "cycle"), strategies=STRATEGIES)
+    if not isinstance(metrics, (list, tuple)) or not metrics:
+        raise TypeError(f"metrics: expected a non-empty list or tuple of variable names, got {metrics!r}")
+    for m in metrics:
+        as_choice(m, [str(v) for v in ds.data_vars], "metrics")
     labels = {"usd_per_100km": "operating cost [USD / 100 km]", "mj_per_100km": "energy [MJ / 100 km]"}
     fig, axes = plt.subplots(len(metrics), 1, figsize=(8, 3.2 * len(metrics)), squeeze=False)
     sizes = ds["size_kWh"].values
@@ -40,6 +46,8 @@ def plot_cost_vs_capacity(ds, strategy: str = "blended"):
     """Fig. 3.9: mean USD/100 km against pack energy, one line per trip distance."""
     import matplotlib.pyplot as plt
 
+    as_dataset(ds, "ds", variables=("usd_per_100km",), dims=("trip_km", "size_kWh", "cycle"), strategies=STRATEGIES)
+    as_choice(strategy, STRATEGIES, "strategy")
     fig, ax = plt.subplots(figsize=(7, 4))
     mean = ds["usd_per_100km"].sel(strategy=strategy).mean("cycle")
     for d in ds["trip_km"].values:
@@ -59,6 +67,7 @@ def _saving_lines(ds, x: str, lines: str, kind: str, xlabel: str, unit: str, tit
     """Blending's saving over CDCS against ``x``, one line per value of ``lines`` (+- 2 s.e.)."""
     import matplotlib.pyplot as plt
 
+    as_dataset(ds, "ds", variables=("energy_cost_usd",), dims=(x, lines))
     m, se = blending_saving(ds, kind=kind)
     fig, ax = plt.subplots(figsize=(7, 4))
     for v in ds[lines].values:

@@ -18,7 +18,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .._validate import as_float
+from .._validate import as_array, as_bool, as_positive_int
 from .problem import PHEVGrid
 
 #: (label, schedule, repetitions) of Table 3.2.
@@ -35,9 +35,17 @@ SOC0 = 0.95
 
 
 def table_library(cycles: Sequence = CYCLES):
-    """The Table 3.2 traces as a :class:`battctl.cycles.CycleLibrary` (one cycle per row)."""
+    """The Table 3.2 traces as a :class:`battctl.cycles.CycleLibrary` (one cycle per row); ``cycles``:
+    (label, schedule, repetitions) rows as :data:`CYCLES`."""
     from .. import cycles as bc
     from ..cycles.sample import CycleLibrary
+
+    if isinstance(cycles, (str, bytes)) or not isinstance(cycles, (list, tuple)) or not cycles:
+        raise TypeError(f"cycles: expected a non-empty list or tuple of (label, schedule, repetitions), got {cycles!r}")
+    for row in cycles:
+        if not (isinstance(row, (list, tuple)) and len(row) == 3 and all(isinstance(x, str) for x in row[:2])):
+            raise TypeError(f"cycles: expected (label, schedule, repetitions) rows, got {row!r}")
+        as_positive_int(row[2], "cycles", hi=100)
 
     traces = [bc.load_cycle(name).repeat(int(n)) for _, name, n in cycles]
     return CycleLibrary(traces, np.array([c.duration_s for c in traces]),
@@ -134,11 +142,10 @@ def table_3_2(alphas: Sequence[float] = (0.0, 0.84, 1.0), *, grid: Optional[PHEV
     from .tradeoff import THESIS_FILM_FACTOR, point_policy, sei_parameters
     from .strategies import grid_key
 
-    al = tuple(as_float(a, "alphas", lo=0.0, hi=1.0) for a in alphas)
-    if len(al) != 3 or len(set(al)) != 3:
+    al = tuple(float(a) for a in as_array(alphas, "alphas", shape=(3,), lo=0.0, hi=1.0))
+    if len(set(al)) != 3:
         raise ValueError(f"alphas: expected three distinct weights (0, the best, 1), got {al}")
-    if not cycles:
-        raise ValueError("cycles: no cycles given")
+    cache = as_bool(cache, "cache")
     g = PHEVGrid() if grid is None else grid
     if not isinstance(g, PHEVGrid):
         raise TypeError(f"grid: expected PHEVGrid, got {type(g).__name__}")

@@ -51,7 +51,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .._validate import as_float, as_positive_int
+from .._validate import as_array, as_axes, as_bool, as_choice, as_float, as_path, as_positive_int
 from . import costs as C
 from .problem import CostSpec, PHEVGrid, PHEVProblem
 
@@ -65,6 +65,8 @@ THESIS_FILM_FACTOR = 1e12
 PARETO_SEED = 34
 PARETO_SOC0 = 0.95
 SEI_SETS = ("ramadass2004", "bashash2011")
+#: Largest factor on the film-growth rate constant (the DFN builds the map up to it; at 1e300 it cannot).
+MAX_K_SCALE = 1e4
 METRIC = {"film": "film_growth_m_per_km", "ah": "ah_per_km"}
 KEEP = ("km_per_usd", "energy_cost_usd", "distance_km", "fuel_g", "electricity_kWh", "film_growth_m_per_km",
         "ah_per_km", "soc_final", "time_in_cs_s", "engine_starts", "relaxed_steps", "limited_steps", "status")
@@ -76,9 +78,8 @@ def sei_parameters(sei: str = "ramadass2004", k_scale: float = 1.0):
     side-reaction exchange current (the film-growth rate constant) times ``k_scale``."""
     from ..params import SEI_BASHASH2011, SEI_RAMADASS2004
 
-    if sei not in SEI_SETS:
-        raise ValueError(f"sei: expected one of {SEI_SETS}, got {sei!r}")
-    k = as_float(k_scale, "k_scale", lo=0.0, lo_open=True)
+    as_choice(sei, SEI_SETS, "sei")
+    k = as_float(k_scale, "k_scale", lo=0.0, lo_open=True, hi=MAX_K_SCALE)
     base = SEI_RAMADASS2004 if sei == "ramadass2004" else SEI_BASHASH2011
     if k == 1.0:
         return base
@@ -338,7 +339,8 @@ class ParetoSet:
         the 25/75 % quantiles of the per-cycle values as bars, the utopia point and the best alpha."""
         import matplotlib.pyplot as plt
 
-        if ax is None:
+        annotate = [float(a) for a in as_array(annotate, "annotate", ndim=1)]
+        if as_axes(ax, "ax") is None:
             _, ax = plt.subplots(figsize=(6.5, 4.5))
         s = self.summary()
         f, label = self._health_axis()
@@ -370,7 +372,7 @@ class ParetoSet:
         bootstrap spread of the best alpha and the thesis's best."""
         import matplotlib.pyplot as plt
 
-        if ax is None:
+        if as_axes(ax, "ax") is None:
             _, ax = plt.subplots(figsize=(6.5, 3.5))
         ax.plot(self.alphas, self.distance(), "o-", ms=4)
         b = self.best_alpha()
@@ -429,7 +431,8 @@ def pareto(health: str = "film", alphas: Sequence[float] = ALPHAS, *, refine_ste
     sei : {"ramadass2004", "bashash2011"}
         Table D.1's SEI set, for the film map and the DFN plant alike.
     k_scale : float
-        Factor on the side reaction's exchange current (the film-growth rate constant), map and plant.
+        Factor on the side reaction's exchange current (the film-growth rate constant), map and plant (at most
+        :data:`MAX_K_SCALE`).
     directory : path, optional
         Checkpoint folder (one :func:`battctl.sweep.sweep` folder per round): a killed or repeated run reads
         the finished points and runs only the rest.
@@ -452,33 +455,34 @@ def pareto(health: str = "film", alphas: Sequence[float] = ALPHAS, *, refine_ste
     from ..sweep import sweep
     from .strategies import grid_key
 
-    if health not in HEALTHS:
-        raise ValueError(f"health: expected one of {HEALTHS}, got {health!r}")
-    al = sorted({round(as_float(a, "alphas", lo=0.0, hi=1.0), 10) for a in alphas})
+    from ..cycles.sample import as_seed
+    from .studies import MAX_CYCLES
+
+    as_choice(health, HEALTHS, "health")
+    al = sorted({round(float(a), 10) for a in as_array(alphas, "alphas", ndim=1, lo=0.0, hi=1.0)})
     if len(al) < 2:
         raise ValueError("alphas: give at least two distinct weights")
     if refine_step is not None:
         refine_step = as_float(refine_step, "refine_step", lo=0.0, lo_open=True)
-    if sei not in SEI_SETS:
-        raise ValueError(f"sei: expected one of {SEI_SETS}, got {sei!r}")
-    k_scale = as_float(k_scale, "k_scale", lo=0.0, lo_open=True)
+    as_choice(sei, SEI_SETS, "sei")
+    k_scale = as_float(k_scale, "k_scale", lo=0.0, lo_open=True, hi=MAX_K_SCALE)
     g = PHEVGrid() if grid is None else grid
     if not isinstance(g, PHEVGrid):
         raise TypeError(f"grid: expected PHEVGrid, got {type(g).__name__}")
-    const = {"health": health, "levels": grid_key(g), "n_cycles": as_positive_int(n_cycles, "n_cycles"),
-             "seed": int(seed), "soc0": as_float(soc0, "soc0", lo=0.0, hi=1.0), "sei": sei, "k_scale": k_scale,
-             "cache": int(bool(cache))}
-    root = None if directory is None else Path(directory)
+    const = {"health": health, "levels": grid_key(g), "n_cycles": as_positive_int(n_cycles, "n_cycles", hi=MAX_CYCLES),
+             "seed": as_seed(seed), "soc0": as_float(soc0, "soc0", lo=0.0, hi=1.0), "sei": sei, "k_scale": k_scale,
+             "cache": int(as_bool(cache, "cache"))}
+    root = as_path(directory, "directory")
     t0 = time.perf_counter()
     parts, rounds = [], []
     todo = al
-    for r in range(as_positive_int(max_rounds, "max_rounds") + 1):
+    for r in range(as_positive_int(max_rounds, "max_rounds", hi=100) + 1):
         sub = None if root is None else root / f"round{r}"
         # a round of one point on the default pool would leave all but one core idle: run it here, where
         # the evaluation uses every C thread (the rows are the same for any thread count)
-        ex = "serial" if executor == "process" and len(todo) == 1 else executor
+        ex = "serial" if isinstance(executor, str) and executor == "process" and len(todo) == 1 else executor
         raw = sweep(pareto_point, {"alpha": todo, **{k: [v] for k, v in const.items()}}, executor=ex,
-                    checkpoint=sub, progress=progress, on_error="raise")
+                    checkpoint=sub, progress=progress, on_error="raise", checkpoint_name="directory")
         raw = raw.squeeze(list(const), drop=True)
         part = xr.Dataset({v: (("alpha", "cycle"), raw[v].values) for v in KEEP},
                           coords={"alpha": np.asarray(todo, dtype=float)})
@@ -533,6 +537,15 @@ def sensitivity(base: ParetoSet, variants: Sequence = SENSITIVITY, *, alphas: Op
     if not isinstance(base, ParetoSet) or base.health != "film":
         raise TypeError("base: expected the film ParetoSet of pareto('film', ...)")
     n = as_positive_int(n_cycles, "n_cycles")
+    cache = as_bool(cache, "cache")
+    directory = as_path(directory, "directory")
+    if isinstance(variants, (str, bytes)) or not isinstance(variants, (list, tuple)) or not variants:
+        raise TypeError(f"variants: expected a non-empty list or tuple of (sei, k_scale) pairs, got {variants!r}")
+    for v in variants:
+        if not (isinstance(v, (list, tuple)) and len(v) == 2):
+            raise TypeError(f"variants: expected (sei, k_scale) pairs, got {v!r}")
+        as_choice(v[0], SEI_SETS, "variants")
+        as_float(v[1], "variants", lo=0.0, lo_open=True)
     if n > base.data.sizes["cycle"]:
         raise ValueError(f"n_cycles: {n} exceeds base's {base.data.sizes['cycle']} cycles")
     attrs = base.data.attrs
@@ -540,7 +553,7 @@ def sensitivity(base: ParetoSet, variants: Sequence = SENSITIVITY, *, alphas: Op
     if alphas is None:
         rounds = base.meta.get("rounds") or json.loads(base.data.attrs.get("rounds", "[]")) or [list(base.alphas)]
         alphas = sorted(set(rounds[0]) | {base.best_alpha()})
-    al = [float(a) for a in alphas]
+    al = [float(a) for a in as_array(alphas, "alphas", ndim=1, min_size=1)]
     missing = [a for a in al if not np.any(np.isclose(base.alphas, a))]
     if missing:
         raise ValueError(f"alphas: {missing} are not in base's set")
@@ -553,7 +566,7 @@ def sensitivity(base: ParetoSet, variants: Sequence = SENSITIVITY, *, alphas: Op
     rows, sets = [], {}
     e_b, h_b = sub.means()
     for sei, k in variants:
-        d = None if directory is None else Path(directory) / f"{sei}_k{k:g}"
+        d = None if directory is None else directory / f"{sei}_k{k:g}"
         ps = pareto("film", sub.alphas, refine_step=None, n_cycles=n, seed=int(attrs.get("seed", PARETO_SEED)),
                     grid=grid_from_key(levels), soc0=float(attrs["soc0"]), sei=sei, k_scale=k, directory=d,
                     executor=executor, cache=cache, progress=progress)
