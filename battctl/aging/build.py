@@ -37,7 +37,7 @@ from typing import Any, Optional
 import numpy as np
 
 from .. import cache
-from .._validate import as_array, as_float
+from .._validate import as_array, as_bool, as_choice, as_float
 from ..cell.options import DFNOptions
 from ..errors import FallbackWarning
 from ..params import A123_MOURA2011, SEI_BASHASH2011, SEI_RAMADASS2004, CellParameters, SEIParameters
@@ -159,8 +159,8 @@ def build_film_map(soc=None, current_A=None, *, variant: str = "dfn", cell: Cell
         With metadata: variant, algorithm, window, parameters, grids, skipped points, points outside
         the voltage limits, cache key, battctl version.
     """
-    if variant not in VARIANTS:
-        raise ValueError(f"variant: expected one of {', '.join(VARIANTS)}, got {variant!r}")
+    as_choice(variant, VARIANTS, "variant")
+    use_cache = as_bool(use_cache, "use_cache")
     if variant == "bashash2011":
         if sei is not None:
             raise ValueError("sei: variant 'bashash2011' fixes the SEI set; leave sei unset")
@@ -229,8 +229,7 @@ def default_film_map(variant: str = "dfn", *, executor: Any = "process") -> Film
     equals the key of the current parameters and algorithm; otherwise the map is built (and
     cached), so a changed parameter set never returns a stale map.
     """
-    if variant not in VARIANTS:
-        raise ValueError(f"variant: expected one of {', '.join(VARIANTS)}, got {variant!r}")
+    as_choice(variant, VARIANTS, "variant")
     f = SHIPPED / f"film_map_{variant}.npz"
     if f.exists():
         m = FilmMap.load(f)

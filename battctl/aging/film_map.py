@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import cache
-from .._validate import as_array
+from .._validate import as_array, as_axes, as_float
 from ..interp import GridInterpolator
 
 
@@ -179,6 +179,9 @@ class FilmMap:
         """Contour plot of the rate in nm/h over (SOC, current or C-rate), thesis Fig. 2.6 style."""
         import matplotlib.pyplot as plt
 
+        ax = as_axes(ax, "ax")
+        if c_rate_A is not None:
+            c_rate_A = as_float(c_rate_A, "c_rate_A", lo=0.0, lo_open=True)
         if ax is None:
             _, ax = plt.subplots()
         x = self.current_A if c_rate_A is None else self.current_A / c_rate_A
@@ -192,7 +195,7 @@ class FilmMap:
         """The rest curve with its concave and convex parts and the inflection SOC (Fig. 4.3 style)."""
         import matplotlib.pyplot as plt
 
-        if ax is None:
+        if as_axes(ax, "ax") is None:
             _, ax = plt.subplots()
         s, r = self.rest_curve()
         ax.plot(s, r * 1e9 * 3600.0, "k-")

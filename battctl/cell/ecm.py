@@ -11,7 +11,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .._validate import as_array, as_float
+from .._validate import as_array, as_axes, as_float
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity semantics
@@ -129,7 +129,7 @@ class CellECM:
         """OCV (top) and discharge/charge resistance (bottom) against SOC, thesis Fig. 2.10 style."""
         import matplotlib.pyplot as plt
 
-        if axes is None:
+        if as_axes(axes, "axes", 2) is None:
             _, axes = plt.subplots(2, 1, sharex=True, figsize=(6.4, 5.6))
         top, bottom = axes
         top.plot(self.soc, self.ocv_V, "k-")

@@ -25,7 +25,7 @@ from typing import Any, Optional
 import numpy as np
 
 from .. import cache
-from .._validate import as_array, as_float
+from .._validate import as_array, as_bool, as_float
 from ..params import A123_MOURA2011, SEI_RAMADASS2004, CellParameters, SEIParameters
 from .ecm import CellECM
 from .options import DFNOptions
@@ -141,6 +141,7 @@ def identify_ecm(soc=None, *, cell: CellParameters = A123_MOURA2011, sei: SEIPar
         raise TypeError(f"sei: expected SEIParameters, got {type(sei).__name__}")
     s = np.linspace(0.0, 1.0, 41) if soc is None else as_array(soc, "soc", ndim=1, min_size=2, increasing=True,
                                                                  lo=0.0, hi=1.0)
+    use_cache = as_bool(use_cache, "use_cache")
     digest = cache.key(ECM_ALGORITHM, cell, sei, options, s)
     path = cache.cached_path("cell_ecm", digest)
     if use_cache and path.exists():

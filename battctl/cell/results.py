@@ -7,6 +7,7 @@ from typing import Optional
 import numpy as np
 
 from .. import _core
+from .._validate import as_axes
 
 #: Why a step ends, by the C core's termination code: "end", then the limits in the order of
 #: ``_core.DFN_LIMITS`` ("voltage_min", "voltage_max", "soc_min", "soc_max", "current_min").
@@ -78,7 +79,7 @@ class DFNResult:
         """Voltage and SOC against time (matplotlib); returns the axes."""
         import matplotlib.pyplot as plt
 
-        if ax is None:
+        if as_axes(ax, "ax") is None:
             _, ax = plt.subplots()
         ax.plot(self.time_s, self.voltage_V, label="voltage [V]")
         ax.set_xlabel("time [s]")

@@ -9,10 +9,11 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from .._validate import as_array, as_float, as_instance
 from .markov import MarkovChain
 from .nhts import MILE, TripLengthFit
 from .roadload import RoadLoad
-from .trace import DriveCycle
+from .trace import DriveCycle, as_cycles
 from .validate import power_distribution
 
 
@@ -24,6 +25,7 @@ def _figure(w: float = 6.4, h: float = 4.0):
 
 def plot_transitions_at_rest(chain: MarkovChain):
     """Fig. 2.15: transition probabilities at v = 0, including the vehicle-off state (last column)."""
+    as_instance(chain, MarkovChain, "chain")
     fig = _figure()
     ax = fig.add_subplot()
     ag = chain.accel_grid_m_s2
@@ -40,7 +42,12 @@ def plot_transitions_at_rest(chain: MarkovChain):
 
 
 def plot_trip_length(fit: TripLengthFit, library_distances_m: Optional[np.ndarray] = None, bin_mi: float = 5.0):
-    """Fig. 2.16: daily distance of the chain vs the reference (2009 NHTS) distribution."""
+    """Fig. 2.16: daily distance of the chain vs the reference (2009 NHTS) distribution, in bins of
+    ``bin_mi`` miles (0.1 to 100)."""
+    as_instance(fit, TripLengthFit, "fit")
+    if library_distances_m is not None:
+        library_distances_m = as_array(library_distances_m, "library_distances_m", ndim=1, lo=0.0)
+    bin_mi = as_float(bin_mi, "bin_mi", lo=0.1, hi=100.0)
     fig = _figure()
     ax = fig.add_subplot()
     edges = np.arange(0.0, fit.grid_m[-1] / MILE + bin_mi, bin_mi)
@@ -65,6 +72,7 @@ def plot_trip_length(fit: TripLengthFit, library_distances_m: Optional[np.ndarra
 
 def plot_cycle(cycle: DriveCycle):
     """Fig. 2.17: a (sampled) drive cycle, speed in km/h against time in s."""
+    as_instance(cycle, DriveCycle, "cycle")
     fig = _figure(6.4, 3.0)
     ax = fig.add_subplot()
     ax.plot(cycle.time_s, cycle.speed_m_s * 3.6, lw=0.8)
@@ -76,6 +84,13 @@ def plot_cycle(cycle: DriveCycle):
 
 def plot_power_distributions(groups: Sequence, road: Optional[RoadLoad] = None):
     """Fig. 2.18: road power demand densities; ``groups`` is a list of (label, cycles)."""
+    as_instance(road, RoadLoad, "road", optional=True)
+    if isinstance(groups, (str, bytes)) or not isinstance(groups, (list, tuple)) or not groups:
+        raise TypeError(f"groups: expected a non-empty list of (label, cycles), got {groups!r}")
+    for g in groups:
+        if not (isinstance(g, (list, tuple)) and len(g) == 2 and isinstance(g[0], str)):
+            raise TypeError(f"groups: expected (label, cycles) pairs, got {g!r}")
+        as_cycles(g[1], "groups")
     fig = _figure()
     ax = fig.add_subplot()
     for label, cycles in groups:

@@ -32,7 +32,7 @@ import numpy as np
 
 from .. import _core
 from .._threads import get_num_threads
-from .._validate import as_array
+from .._validate import as_array, as_positive_int
 from . import constraints as C
 from .powersplit import Powertrain
 
@@ -222,9 +222,11 @@ class AdmissibleSets:
 
     def plot_counts(self, examples: int = 3, ax=None):
         """Fig. 3.13: admissible-control counts per state sorted in descending order, and the
-        admissible (T_e, T_MG1) sets of ``examples`` states picked along the sorted curve."""
+        admissible (T_e, T_MG1) sets of ``examples`` (1 to 12) states picked along the sorted curve, on a new
+        figure (``ax`` is not used)."""
         import matplotlib.pyplot as plt
 
+        examples = as_positive_int(examples, "examples", hi=12)
         counts = self.counts
         order = np.argsort(-counts, kind="stable")
         fig = plt.figure(figsize=(9, 5))

@@ -27,7 +27,7 @@ from typing import Any, Optional
 import numpy as np
 
 from .. import cache
-from .._validate import as_array, as_float
+from .._validate import as_array, as_bool, as_float
 from ..cell.options import DFNOptions
 from ..params import A123_MOURA2011, SEI_RAMADASS2004, CellParameters, SEIParameters
 from .admissible import BatteryFeasibility
@@ -130,6 +130,8 @@ def build_dfn_feasibility(soc_grid=None, power_grid_W=None, *, cell: CellParamet
     dt_s = as_float(dt_s, "dt_s", lo=0.0, lo_open=True, hi=60.0)
     imd = as_float(i_max_discharge_A, "i_max_discharge_A", lo=0.0, lo_open=True)
     imc = as_float(i_max_charge_A, "i_max_charge_A", lo=0.0, lo_open=True)
+    use_cache, return_reasons = as_bool(use_cache, "use_cache"), as_bool(return_reasons, "return_reasons")
+    shortcut = as_bool(shortcut, "shortcut")
     dfn = DFNOptions() if dfn is None else dfn
     if not isinstance(dfn, DFNOptions):
         raise TypeError(f"dfn: expected DFNOptions, got {type(dfn).__name__}")
