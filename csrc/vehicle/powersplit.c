@@ -267,14 +267,8 @@ static inline void kinematics(const bc_ps_model *m, const bc_ps_state *sp, doubl
         flags |= BC_PS_ENGINE_SPEED;
     if (fabs(w1n) > P->w1_max * (1.0 + REL_EPS)) flags |= BC_PS_MG1_SPEED;
     if (t2_req > sp->t2max * (1.0 + REL_EPS)) flags |= BC_PS_MG2_TORQUE;
-    k->cmd_on = cmd_on;
-    k->we1 = we1;
-    k->te = te;
-    k->t1 = t1;
-    k->wem = 0.5 * (sp->we + we1);
-    k->w1m = 0.5 * (sp->w1 + w1n);
-    k->t2_req = t2_req;
-    k->flags = flags;
+    *k = (ps_kin){ .cmd_on = cmd_on, .we1 = we1, .te = te, .t1 = t1, .wem = 0.5 * (sp->we + we1),
+                   .w1m = 0.5 * (sp->w1 + w1n), .t2_req = t2_req, .flags = flags };
 }
 
 /*
@@ -453,12 +447,10 @@ static inline int admissible(const grid_ctx *c, const double *x, const bc_ps_out
 #define MASK_BLOCK 256   /* controls screened at once by the mask pass */
 
 /*
- * Screen a block of controls at a running engine: the mechanics of kinematics() for the firing
- * pairs (T_e > 0), written as straight-line arithmetic over the block (no table look-ups, no
- * data-dependent branches, so it vectorises) with the same operations in the same order -- so
- * the speeds, the M/G2 torque and the flags they raise are those of kinematics() bit for bit.
- * keep[j] = 0 where one of `reject`'s bits is certain; pairs that do not fire are kept (the full
- * step decides them).
+ * Screen a block of controls at a running engine: kinematics() for the firing pairs (T_e > 0) as
+ * straight-line arithmetic (no look-ups or data-dependent branches: it vectorises), same operations
+ * in the same order, so the same flags bit for bit.  keep[j] = 0 where a `reject` bit is certain;
+ * pairs that do not fire are kept (the full step decides them).
  */
 static inline void screen_firing(const bc_ps_model *m, const bc_ps_state *sp, const double *u, const double *te_t1,
                                  int nb, uint32_t reject, uint8_t *keep)
@@ -486,10 +478,7 @@ static inline void screen_firing(const bc_ps_model *m, const bc_ps_state *sp, co
     }
 }
 
-/*
- * The mask pass, per state, in blocks of controls: a screen of the mechanics alone (above), which
- * rejects most pairs on the thesis grid, then the full step for the pairs it keeps.
- */
+/* The mask pass, per state, in blocks of controls: the screen above, then the full step for the rest. */
 static int mask_range(void *vctx, int64_t b, int64_t e)
 {
     const grid_ctx *c = (const grid_ctx *)vctx;
