@@ -287,7 +287,7 @@ def warm_up() -> dict:
     return r.calls
 
 
-def _serve(conn):
+def _serve(conn, slow_dir=None):
     import battctl  # noqa: F401  (the signal handlers and threads as in the parent)
 
     try:
@@ -316,6 +316,15 @@ def _serve(conn):
     from fuzz_public import _param_names, _run_public, public_calls
 
     public = public_calls()
+    if slow_dir is not None:   # the slow entry points (fuzz_slow.py); a hostile path (a str) lands in slow_dir
+        from fuzz_slow import slow_calls
+
+        os.chdir(slow_dir)
+        try:
+            public.update(slow_calls(slow_dir))
+        except Exception:
+            conn.send(("harness", traceback.format_exc()))
+            return
     conn.send(("ready", ({n: len(a) for n, a in calls.items()}, {k: (list(v[1]), _param_names(v[0]))
                                                                   for k, v in public.items()})))
     while True:
@@ -404,6 +413,7 @@ class Runner:
     public: dict = field(default_factory=dict)    # public entry point -> its keyword names
     count: int = 0                                # cases run
     outcomes: dict = field(default_factory=dict)  # outcome class -> cases
+    slow_dir: Optional[str] = None                # a folder: the worker also builds the slow entry points
 
     def __post_init__(self):
         self._ctx = mp.get_context("fork")
@@ -411,7 +421,7 @@ class Runner:
 
     def _start(self):
         self._parent, child = self._ctx.Pipe()
-        self._proc = self._ctx.Process(target=_serve, args=(child,), daemon=True)
+        self._proc = self._ctx.Process(target=_serve, args=(child, self.slow_dir), daemon=True)
         self._proc.start()
         child.close()
         if not self._parent.poll(600):

@@ -147,6 +147,15 @@ def _param_names(fn) -> list:
     return [p for p in inspect.signature(f).parameters if p not in ("self", "kwargs", "option_kwargs")]
 
 
+def _close_figures() -> None:
+    """Close the figures a plotting entry point left in pyplot (the worker runs thousands of cases)."""
+    import sys
+
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:
+        plt.close("all")
+
+
 def _run_public(entries, label, mutations, capsules) -> Outcome:
     fn, kwargs = entries[label]
     kw = dict(kwargs)
@@ -159,6 +168,8 @@ def _run_public(entries, label, mutations, capsules) -> Outcome:
         out = Outcome("ok")
     except BaseException as exc:  # noqa: BLE001
         out = Outcome("raised", type(exc).__name__, str(exc)[:500])
+    finally:
+        _close_figures()
     for k, before in snap:
         if not _same(kw[k], before):
             return Outcome("mutated", out.exc, out.message, f"{k} changed")

@@ -16,6 +16,7 @@ from hypothesis import strategies as st  # noqa: E402
 
 import fuzz_harness as F  # noqa: E402
 from fuzz_public import PUBLIC_LABELS  # noqa: E402
+from fuzz_slow import PLOT_LABELS, SLOW_LABELS, specs_for  # noqa: E402
 
 FULL = os.environ.get("BATTCTL_FUZZ") == "full"
 
@@ -24,6 +25,15 @@ FULL = os.environ.get("BATTCTL_FUZZ") == "full"
 def runner(tmp_path_factory):
     os.environ.setdefault("BATTCTL_CACHE", str(tmp_path_factory.mktemp("fuzzcache")))
     r = F.Runner(timeout=120.0)
+    yield r
+    r.close()
+
+
+@pytest.fixture(scope="module")
+def slow_runner(tmp_path_factory):
+    """A worker that also holds the slow entry points (fuzz_slow.py), built once (about 30 s)."""
+    os.environ.setdefault("BATTCTL_CACHE", str(tmp_path_factory.mktemp("fuzzcache")))
+    r = F.Runner(timeout=120.0, slow_dir=str(tmp_path_factory.mktemp("fuzzslow")))
     yield r
     r.close()
 
@@ -73,21 +83,36 @@ def test_double_hostile_arguments(runner, target):
     case()
 
 
-@pytest.mark.parametrize("label", sorted(PUBLIC_LABELS))
-def test_public_entry_point_survives_hostile_keywords(runner, label):
-    """Each keyword of each public entry point replaced by each hostile value: a result, or a documented
-    exception that names the keyword."""
+def _hostile_keywords(runner, label, specs=lambda name: F.SPECS):
+    """The valid call of ``label`` is ok, and each of its keywords replaced by each of ``specs(keyword)``
+    gives a result or a documented exception that names a parameter."""
     given, names = runner.public[label]
     names = names + [n for n in given if n not in names]   # option keywords (SDPSolver.solve's **options)
     out = runner.run_public(label)
     assert out.kind == "ok", F.acceptable(label, out, names)
     bad = []
     for name in given:
-        for spec in F.SPECS:
+        for spec in specs(name):
             why = F.acceptable(label, runner.run_public(label, [(name, spec)]), names)
             if why:
                 bad.append(f"{label} {name} <- {spec}: {why}")
     assert not bad, "\n".join(bad[:25]) + (f"\n... {len(bad)} in all" if len(bad) > 25 else "")
+
+
+@pytest.mark.parametrize("label", sorted(PUBLIC_LABELS))
+def test_public_entry_point_survives_hostile_keywords(runner, label):
+    """Each keyword of each public entry point replaced by each hostile value: a result, or a documented
+    exception that names the keyword."""
+    _hostile_keywords(runner, label)
+
+
+@pytest.mark.skipif(not FULL, reason="make fuzz only (BATTCTL_FUZZ=full): a valid call runs a study")
+@pytest.mark.parametrize("label", [pytest.param(x, marks=pytest.mark.plots) if x in PLOT_LABELS else x
+                                   for x in sorted(SLOW_LABELS)])
+def test_slow_entry_point_survives_hostile_keywords(slow_runner, label):
+    """The same for the slow drivers and the plots (fuzz_slow.py), on coarse options; a few keywords of
+    the whole-study drivers get fewer hostile values (fuzz_slow.REDUCED says why)."""
+    _hostile_keywords(slow_runner, label, lambda name: specs_for(label, name))
 
 
 def _error_path(runner, target):
@@ -123,3 +148,11 @@ def test_case_count(runner):
     singles = sum(n for n in runner.targets.values()) * len(F.SPECS)
     print(f"fuzz: {runner.count} cases on {len(runner.targets)} functions; outcomes {dict(sorted(runner.outcomes.items()))}")
     assert runner.count >= (10_000 if FULL else singles), runner.count
+
+
+@pytest.mark.skipif(not FULL, reason="make fuzz only")
+def test_slow_case_count(slow_runner):
+    """Runs after the slow entry points: what they gave (the numbers of tests/README.md's fuzz table)."""
+    print(f"slow fuzz: {slow_runner.count} cases on {len(SLOW_LABELS)} entry points; outcomes "
+          f"{dict(sorted(slow_runner.outcomes.items()))}")
+    assert slow_runner.count >= len(SLOW_LABELS)
