@@ -5,7 +5,7 @@ messages name the argument and C kernels receive contiguous float64 data.
 """
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
 
 import math
 import operator
@@ -123,7 +123,7 @@ def as_choice(value, choices: Sequence[str], name: str) -> str:
     return value
 
 
-def as_instance(value, cls, name: str, *, optional: bool = False):
+def as_instance(value, cls, name: str, *, optional: bool = False) -> Any:
     """Return ``value`` if it is an instance of ``cls`` (a class or a tuple of classes; None too when
     ``optional``), or raise a TypeError naming ``name``."""
     if (optional and value is None) or isinstance(value, cls):
@@ -132,7 +132,7 @@ def as_instance(value, cls, name: str, *, optional: bool = False):
     raise TypeError(f"{name}: expected {want}{' or None' if optional else ''}, got {type(value).__name__}")
 
 
-def as_path(value, name: str):
+def as_path(value, name: str) -> Any:
     """Return ``value`` (a str or an os.PathLike) as a :class:`pathlib.Path`, None as None, or raise
     naming ``name``."""
     import os
@@ -147,7 +147,7 @@ def as_path(value, name: str):
     return Path(value)
 
 
-def as_axes(ax, name: str, n: int = 1):
+def as_axes(ax, name: str, n: int = 1) -> Any:
     """Return ``ax`` (None, a matplotlib Axes, or with ``n`` > 1 a sequence of ``n`` Axes), or raise
     naming ``name``."""
     from matplotlib.axes import Axes
@@ -181,7 +181,7 @@ def as_float(value, name: str, *, lo: Optional[float] = None, hi: Optional[float
 
 
 def as_dataset(value, name: str, *, variables: Sequence[str] = (), dims: Sequence[str] = (),
-               strategies: Sequence[str] = ()):
+               strategies: Sequence[str] = ()) -> Any:
     """Return ``value`` if it is an :class:`xarray.Dataset` with the data ``variables``, the dimensions
     ``dims`` and (when given) a ``strategy`` coordinate holding ``strategies``, or raise naming ``name``."""
     import xarray as xr
