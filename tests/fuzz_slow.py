@@ -36,6 +36,9 @@ PLOT_LABELS = ("plot_curvature", "FilmMap.plot", "FilmMap.plot_rest_curve", "Cel
                "plot_power_distributions", "plot_transitions_at_rest", "plot_trip_length", "plot_cycle",
                "cycles.plot_power_distributions")
 SLOW_LABELS = CH4_LABELS + CH3_LABELS + MAP_LABELS + PLOT_LABELS
+#: Entry points whose valid call draws (marked ``plots`` like PLOT_LABELS, so skipped under ASan):
+#: switching.study.run saves its figures to ``out``.
+DRAWS = PLOT_LABELS + ("switching.study.run",)
 
 #: Keywords fuzzed with fewer hostile values: label -> {keyword: specs}.  Every value that passes
 #: validation runs the whole study: for the two whole-study drivers (about 13 s and 6 s a valid call)

@@ -16,7 +16,7 @@ from hypothesis import strategies as st  # noqa: E402
 
 import fuzz_harness as F  # noqa: E402
 from fuzz_public import PUBLIC_LABELS  # noqa: E402
-from fuzz_slow import PLOT_LABELS, SLOW_LABELS, specs_for  # noqa: E402
+from fuzz_slow import DRAWS, SLOW_LABELS, specs_for  # noqa: E402
 
 FULL = os.environ.get("BATTCTL_FUZZ") == "full"
 
@@ -107,7 +107,7 @@ def test_public_entry_point_survives_hostile_keywords(runner, label):
 
 
 @pytest.mark.skipif(not FULL, reason="make fuzz only (BATTCTL_FUZZ=full): a valid call runs a study")
-@pytest.mark.parametrize("label", [pytest.param(x, marks=pytest.mark.plots) if x in PLOT_LABELS else x
+@pytest.mark.parametrize("label", [pytest.param(x, marks=pytest.mark.plots) if x in DRAWS else x
                                    for x in sorted(SLOW_LABELS)])
 def test_slow_entry_point_survives_hostile_keywords(slow_runner, label):
     """The same for the slow drivers and the plots (fuzz_slow.py), on coarse options; a few keywords of
