@@ -238,16 +238,8 @@ BC_INLINE void ddp_pair2(const ddp_step *st, const bc_ddp_axis *a1, int64_t s, i
  */
 static void ddp_states2(const ddp_step *st, int64_t begin, int64_t end)
 {
-    const bc_ddp_problem *pb = st->pb;
-    const bc_ddp_table *tb = st->tab;
-    const bc_ddp_axis *a0 = &tb->axis[0], *a1 = &tb->axis[1];
-    const int64_t n1 = pb->shape[1], s0 = st->stride[0];
-    const double az = pb->alpha_soc, av = pb->alpha_voltage;
-    const double *vn = st->vnext;
-    const double *mcost = tb->multi_cost, *mt = tb->multi_t;
-    const int64_t *mbase = tb->multi_base;
-    double *vcur = st->vcur;
-    uint8_t *pol = st->pol;
+    const bc_ddp_axis *a0 = &st->tab->axis[0], *a1 = &st->tab->axis[1];
+    const int64_t n1 = st->pb->shape[1];
     int64_t s = begin;
     while (s < end) {
         const int64_t i0 = s / n1;
@@ -256,51 +248,12 @@ static void ddp_states2(const ddp_step *st, int64_t begin, int64_t end)
         const double df0 = a0->dfilm_on[i0], dv0 = a0->dvviol_on[i0], t0 = a0->on_t[i0];
         const int64_t sh0 = a0->on_shift[i0];
         const int ok0 = df0 < INFINITY;
-        const ddp_v2d wt0 = { 1.0 - t0, t0 };
         int64_t i1 = s - i0 * n1;
         for (; s + 1 < row_end; s += 2, i1 += 2)
             ddp_pair2(st, a1, s, i1, f0, z0, w0, df0, dv0, sh0, (ddp_v2d){ 1.0 - t0, 1.0 - t0 }, (ddp_v2d){ t0, t0 }, ok0);
-        for (; s < row_end; ++s, ++i1) {
-            const double F = f0 + a1->film_rest[i1];
-            const double Z = z0 + a1->zviol[i1];
-            const double W = w0 + a1->vviol_rest[i1];
-            const double zpen = az * Z * Z;
-            double best = F + zpen + av * W * W + vn[s];
-            int arg = best < INFINITY ? 0 : BC_DDP_NONE;
-            best = best < INFINITY ? best : INFINITY;
-            {   /* c = 1: cell 0 alone, to the nodes lo and lo + s0 */
-                const double Wj = W + dv0;
-                const double g = (F + df0) + zpen + av * Wj * Wj;
-                const int64_t lo = s + sh0;
-                const ddp_v2d p = wterm2(wt0, (ddp_v2d){ vn[lo], vn[lo + s0] });
-                const double v = ok0 ? g + ((0.0 + p[0]) + p[1]) : INFINITY;
-                arg = v < best ? 1 : arg;
-                best = v < best ? v : best;
-            }
-            {   /* c = 2: cell 1 alone, to the adjacent nodes lo and lo + 1 */
-                const double df = a1->dfilm_on[i1], t = a1->on_t[i1];
-                const double Wj = W + a1->dvviol_on[i1];
-                const double g = (F + df) + zpen + av * Wj * Wj;
-                const ddp_v2d p = wterm2((ddp_v2d){ 1.0 - t, t }, load2(vn + s + a1->on_shift[i1]));
-                const double v = df < INFINITY ? g + ((0.0 + p[0]) + p[1]) : INFINITY;
-                arg = v < best ? 2 : arg;
-                best = v < best ? v : best;
-            }
-            {   /* c = 3: both; multi_value's sub-masks 3, 2, 1, 0 are the nodes (+s0+1), (+1), (+s0), (0) */
-                const double g = mcost[s];
-                const int64_t b = mbase[s];
-                const double u0 = mt[2 * s], u1 = mt[2 * s + 1];
-                const ddp_v2d P0 = load2(vn + b), P1 = load2(vn + b + s0);
-                const ddp_v2d wa = { u0, 1.0 - u0 };
-                const ddp_v2d hi = wterm2(wa * u1, (ddp_v2d){ P1[1], P0[1] });
-                const ddp_v2d lo = wterm2(wa * (1.0 - u1), (ddp_v2d){ P1[0], P0[0] });
-                const double acc = (((0.0 + hi[0]) + hi[1]) + lo[0]) + lo[1];
-                const double v = g < INFINITY ? g + acc : INFINITY;
-                arg = v < best ? 3 : arg;
-                best = v < best ? v : best;
-            }
-            vcur[s] = best;
-            pol[s] = (uint8_t)arg;
+        if (s < row_end) {   /* a row of odd length: its last state on the generic loop (the same operations) */
+            ddp_states(st, s, row_end, 2);
+            s = row_end;
         }
     }
 }
