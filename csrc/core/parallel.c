@@ -20,14 +20,21 @@ static void *bc_chunk_run(void *arg)
     return NULL;
 }
 
-int bc_parallel_for(int nthreads, int64_t n, int64_t min_chunk, bc_range_fn fn, void *ctx)
+/* Threads for n items in contiguous shares of at least min_chunk: 1 .. nthreads. */
+static int team_size(int nthreads, int64_t n, int64_t min_chunk)
 {
-    if (n <= 0) return BC_OK;
     if (min_chunk < 1) min_chunk = 1;
     int64_t maxchunks = n / min_chunk;
     if (maxchunks < 1) maxchunks = 1;
     int nt = nthreads < 1 ? 1 : nthreads;
     if (nt > maxchunks) nt = (int)maxchunks;
+    return nt;
+}
+
+int bc_parallel_for(int nthreads, int64_t n, int64_t min_chunk, bc_range_fn fn, void *ctx)
+{
+    if (n <= 0) return BC_OK;
+    const int nt = team_size(nthreads, n, min_chunk);
     if (nt <= 1) return fn(ctx, 0, n);
 
     bc_chunk *chunks = calloc((size_t)nt, sizeof *chunks);
@@ -205,11 +212,7 @@ int bc_parallel_phases(int nthreads, int64_t nphase, int64_t n, int64_t min_chun
                        bc_phase_fn prepare, void *ctx)
 {
     if (nphase <= 0) return BC_OK;
-    if (min_chunk < 1) min_chunk = 1;
-    int64_t maxchunks = n / min_chunk;
-    if (maxchunks < 1) maxchunks = 1;
-    int nt = nthreads < 1 ? 1 : nthreads;
-    if (nt > maxchunks) nt = (int)maxchunks;
+    const int nt = team_size(nthreads, n, min_chunk);
     bc_team t;
     t.fn = fn;
     t.prepare = prepare;
