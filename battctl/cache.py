@@ -33,6 +33,9 @@ def _feed(h, obj: Any) -> None:
             h.update(f.name.encode() + b"=")
             _feed(h, getattr(obj, f.name))
         h.update(b")")
+    elif callable(getattr(obj, "cache_token", None)):   # a tabulated curve (battctl.params.curves)
+        h.update(b"tok:")
+        _feed(h, obj.cache_token())
     elif isinstance(obj, np.ndarray):
         a = np.ascontiguousarray(obj)
         h.update(f"nd:{a.dtype.str}:{a.shape}:".encode())
@@ -75,6 +78,8 @@ def _jsonable(obj: Any) -> Any:
         return {f.name: _jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
     if isinstance(obj, np.ndarray):
         return obj.tolist()
+    if callable(getattr(obj, "cache_token", None)):
+        return repr(obj)
     if isinstance(obj, (np.floating, np.integer, np.bool_)):
         return obj.item()
     if isinstance(obj, Mapping):

@@ -4,8 +4,29 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, fields
+from typing import Optional
 
 import numpy as np
+
+from .curves import Curve, check_covers
+
+R_GAS = 8.314462618
+#: The curve slots of a cell, in the C core's order (``_core.DFN_CURVES``): (field, what x is, unit of y).
+CURVE_SLOTS: tuple[tuple[str, str, str], ...] = (
+    ("ocp_neg", "stoichiometry", "V"), ("ocp_pos", "stoichiometry", "V"),
+    ("conductivity_e", "c_e [mol/m^3]", "S/m"), ("diffusivity_e", "c_e [mol/m^3]", "m^2/s"),
+    ("diffusivity_neg", "stoichiometry", "m^2/s"), ("diffusivity_pos", "stoichiometry", "m^2/s"),
+)
+#: Arrhenius factors: (activation-energy field, the rate or transport property it scales).
+ARRHENIUS: tuple[tuple[str, str], ...] = (
+    ("activation_energy_rate_neg_J_mol", "rate_constant_neg"),
+    ("activation_energy_rate_pos_J_mol", "rate_constant_pos"),
+    ("activation_energy_diffusivity_neg_J_mol", "diffusivity_neg_m2_s"),
+    ("activation_energy_diffusivity_pos_J_mol", "diffusivity_pos_m2_s"),
+    ("activation_energy_diffusivity_e_J_mol", "diffusivity_e_m2_s"),
+    ("activation_energy_conductivity_e_J_mol", "conductivity_e"),
+)
+_OPTIONAL = {name for name, _, _ in CURVE_SLOTS} | {e for e, _ in ARRHENIUS} | {"reference_temperature_K"}
 
 
 class _ShortRepr:
@@ -39,7 +60,7 @@ class _ShortRepr:
 def _check_positive(obj, skip=()) -> None:
     for f in fields(obj):
         v = getattr(obj, f.name)
-        if f.name == "source" or f.name in skip:
+        if f.name == "source" or f.name in skip or f.name in _OPTIONAL:
             continue
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise TypeError(f"{f.name}: expected a real number, got {type(v).__name__}")
@@ -53,6 +74,23 @@ class CellParameters(_ShortRepr):
 
     Every field is SI; the unit is in the name.  Sweeps use :func:`dataclasses.replace`.
     ``theta_*`` are the electrode stoichiometries at 0 % and 100 % SOC.
+
+    Material curves: each slot of :data:`CURVE_SLOTS` is either ``None`` -- the built-in closed form
+    of the A123 cell (graphite of Ramadass 2004, LiFePO4 of Afshar 2017, Valoen-Reimers
+    conductivity kappa(c, T)) or the constant scalar field (diffusivities) -- or a
+    :class:`~battctl.params.curves.Curve` that the C core interpolates, with analytic derivatives:
+    ``ocp_neg`` / ``ocp_pos`` over stoichiometry [V], ``conductivity_e`` and ``diffusivity_e`` over the
+    electrolyte concentration [mol/m^3] (S/m, m^2/s), ``diffusivity_neg`` / ``diffusivity_pos`` over
+    stoichiometry [m^2/s].  Where a diffusivity curve is given, the scalar field is its value at the
+    initial state, used only where one number is needed (scales, the surface-concentration field).
+
+    Temperature: the model is isothermal at ``temperature_K``.  Rate constants and transport
+    properties are given at ``reference_temperature_K`` and scaled by the Arrhenius factor
+    exp(E_a / R (1/T_ref - 1/T)) of their ``activation_energy_*_J_mol`` (:data:`ARRHENIUS`).
+    ``reference_temperature_K=None`` means "given at ``temperature_K``" (no scaling).  A temperature
+    other than the reference with an activation energy unknown (``None``) raises ``ValueError``
+    naming it: the built-in Valoen-Reimers conductivity carries its own temperature dependence and
+    needs none.  The OCPs carry no entropic term.
     """
 
     length_neg_m: float
@@ -90,12 +128,26 @@ class CellParameters(_ShortRepr):
     v_max_V: float
     capacity_nominal_Ah: float
     source: str = ""
+    ocp_neg: Optional[Curve] = None
+    ocp_pos: Optional[Curve] = None
+    conductivity_e: Optional[Curve] = None
+    diffusivity_e: Optional[Curve] = None
+    diffusivity_neg: Optional[Curve] = None
+    diffusivity_pos: Optional[Curve] = None
+    reference_temperature_K: Optional[float] = None
+    activation_energy_rate_neg_J_mol: Optional[float] = None
+    activation_energy_rate_pos_J_mol: Optional[float] = None
+    activation_energy_diffusivity_neg_J_mol: Optional[float] = None
+    activation_energy_diffusivity_pos_J_mol: Optional[float] = None
+    activation_energy_diffusivity_e_J_mol: Optional[float] = None
+    activation_energy_conductivity_e_J_mol: Optional[float] = None
 
     def __post_init__(self) -> None:
         _check_positive(self)
+        self._check_curves_and_temperature()
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "source":
+            if f.name == "source" or f.name in _OPTIONAL:
                 continue
             if f.name in ("transference_number",):
                 if not 0.0 <= v < 1.0:
@@ -117,6 +169,47 @@ class CellParameters(_ShortRepr):
     def replace(self, **changes) -> "CellParameters":
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
+
+    def _check_curves_and_temperature(self) -> None:
+        for name, _, _ in CURVE_SLOTS:
+            v = getattr(self, name)
+            if v is not None and not isinstance(v, Curve):
+                raise TypeError(f"{name}: expected a Curve or None, got {type(v).__name__}")
+        lo_n, hi_n = sorted((self.theta_neg_0pct, self.theta_neg_100pct))
+        lo_p, hi_p = sorted((self.theta_pos_0pct, self.theta_pos_100pct))
+        check_covers(self.ocp_neg, lo_n, hi_n, "the anode's stoichiometry window (theta_neg_0pct .. theta_neg_100pct)")
+        check_covers(self.ocp_pos, lo_p, hi_p, "the cathode's stoichiometry window (theta_pos_0pct .. theta_pos_100pct)")
+        for name in ("conductivity_e", "diffusivity_e", "diffusivity_neg", "diffusivity_pos"):
+            c = getattr(self, name)
+            if c is not None and not np.all(c.y > 0.0):
+                raise ValueError(f"{name}: a conductivity or diffusivity table must be positive everywhere")
+        for e, _ in ARRHENIUS:
+            v = getattr(self, e)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
+                raise ValueError(f"{e}: expected a finite number of J/mol or None, got {v!r}")
+        t_ref = self.reference_temperature_K
+        if t_ref is None:
+            return
+        if isinstance(t_ref, bool) or not isinstance(t_ref, (int, float)) or not (t_ref > 0 and math.isfinite(t_ref)):
+            raise ValueError(f"reference_temperature_K: expected a positive temperature or None, got {t_ref!r}")
+        if self.temperature_K != t_ref:
+            missing = [e for e, prop in ARRHENIUS if getattr(self, e) is None
+                       and not (prop == "conductivity_e" and self.conductivity_e is None)]
+            if missing:
+                raise ValueError(
+                    f"temperature_K: {self.temperature_K:g} K differs from reference_temperature_K "
+                    f"{t_ref:g} K, but no activation energy is known for {', '.join(missing)}: give them "
+                    f"(J/mol; 0 for a temperature-independent property), or keep temperature_K at the reference")
+
+    def arrhenius_factor(self, prop: str) -> float:
+        """exp(E_a / R (1/T_ref - 1/T)) of property ``prop`` (a field :data:`ARRHENIUS` names), 1 at T_ref."""
+        for e, p in ARRHENIUS:
+            if p == prop:
+                t_ref, ea = self.reference_temperature_K, getattr(self, e)
+                if t_ref is None or self.temperature_K == t_ref or ea is None:
+                    return 1.0
+                return math.exp(ea / R_GAS * (1.0 / t_ref - 1.0 / self.temperature_K))
+        raise KeyError(f"prop: no Arrhenius factor for {prop!r}; one of {[p for _, p in ARRHENIUS]}")
 
     @property
     def capacity_neg_Ah(self) -> float:
@@ -192,4 +285,16 @@ def pack(cell: CellParameters, sei: SEIParameters) -> np.ndarray:
     if not isinstance(sei, SEIParameters):
         raise TypeError(f"sei: expected SEIParameters, got {type(sei).__name__}")
     src = {"cell": cell, "sei": sei}
-    return np.array([float(getattr(src[o], a)) for _, o, a in PACK_ORDER], dtype=np.float64)
+    scaled = {"rate_constant_neg", "rate_constant_pos", "diffusivity_neg_m2_s", "diffusivity_pos_m2_s",
+              "diffusivity_e_m2_s"}
+    head = np.array([float(getattr(src[o], a)) * (cell.arrhenius_factor(a) if o == "cell" and a in scaled else 1.0)
+                     for _, o, a in PACK_ORDER], dtype=np.float64)
+    if all(getattr(cell, name) is None for name, _, _ in CURVE_SLOTS):
+        return head   # the built-in curves: the scalar layout alone
+    scale = {"conductivity_e": cell.arrhenius_factor("conductivity_e"),
+             "diffusivity_e": cell.arrhenius_factor("diffusivity_e_m2_s"),
+             "diffusivity_neg": cell.arrhenius_factor("diffusivity_neg_m2_s"),
+             "diffusivity_pos": cell.arrhenius_factor("diffusivity_pos_m2_s")}
+    tail = [getattr(cell, name).packed(scale.get(name, 1.0)) if getattr(cell, name) is not None
+            else np.zeros(3) for name, _, _ in CURVE_SLOTS]
+    return np.concatenate([head, *tail])

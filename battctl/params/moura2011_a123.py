@@ -19,6 +19,10 @@ Choices the thesis leaves open (each with its source):
   so that the window holds the nominal 2.3 Ah (the electrode-balancing method of Mohtat et al.,
   J. Electrochem. Soc. 166 (2019) A3529).  Table 2.1's electrodes each hold 2.70 Ah, so the window
   is 0.852 of the anode; ``tests/test_dfn_params.py`` recomputes the four numbers.
+- Temperature: Table 2.1 is one cell at 298.2 K (``reference_temperature_K``); the thesis gives no
+  activation energies, so another ``temperature_K`` raises ``ValueError`` naming the missing ones
+  rather than changing only F/RT (which would make a cold cell look better).  Set them, with their
+  source, in a copy (:meth:`CellParameters.replace`) to study temperature.
 - R_SEI is not here: it belongs to the SEI set (Table D.1 lists 7.4 mOhm m^2; Table 2.1's
   3.691 mOhm m^2 is kept in :data:`battctl.params.NO_SEI`).
 """
@@ -61,5 +65,6 @@ A123_MOURA2011 = CellParameters(
     v_min_V=2.0,
     v_max_V=3.6,
     capacity_nominal_Ah=2.3,
+    reference_temperature_K=298.2,
     source="Moura 2011 PhD thesis, Table 2.1 (A123 ANR26650M1A); OCPs Ramadass 2004 / Afshar 2017",
 )

@@ -1,0 +1,203 @@
+"""Material curves as data: a tabulated function of one variable that the C core evaluates.
+
+A :class:`Curve` holds strictly increasing abscissae ``x`` and values ``y`` and an interpolation
+``method``:
+
+- ``"pchip"``: the monotone piecewise-cubic Hermite interpolant of Fritsch and Carlson (SIAM J. Numer.
+  Anal. 17 (1980) 238) with the slopes of Fritsch and Butland (SIAM J. Sci. Stat. Comput. 5 (1984) 300)
+  -- the algorithm of :class:`scipy.interpolate.PchipInterpolator`, which the tests take as the
+  independent reference.  It keeps a monotone table monotone (an OCP table stays decreasing) and is
+  continuously differentiable, so Newton's Jacobian stays analytic.
+- ``"linear"``: piecewise linear (its derivative jumps at the nodes).
+
+Outside ``[x[0], x[-1]]`` both continue linearly with the end value and end slope (a Newton iterate
+may step outside a table; a converged state of a well-posed cell does not, and
+:class:`~battctl.params.CellParameters` checks that its OCP tables cover the stoichiometry window).
+
+The same evaluation runs in C (``csrc/dfn/model/curve.c``) and here (:meth:`Curve.__call__`,
+:meth:`Curve.derivative`); a test holds the two to round-off.  A uniform grid (equal steps to 1e-12
+relative) is looked up by index, any other by bisection.
+"""
+from __future__ import annotations
+
+import hashlib
+from typing import Callable, Optional
+
+import numpy as np
+
+#: The most points a curve may have (the C model holds its tables inline: ``csrc/dfn/model/curve.h``).
+MAX_POINTS = 2049
+METHODS = ("pchip", "linear")
+
+
+def _edge_slope(h0: float, h1: float, m0: float, m1: float) -> float:
+    """The one-sided three-point slope at an end, limited to keep the end monotone (SciPy's rule)."""
+    d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+    if np.sign(d) != np.sign(m0):
+        return 0.0
+    if np.sign(m0) != np.sign(m1) and abs(d) > abs(3.0 * m0):
+        return 3.0 * m0
+    return float(d)
+
+
+def pchip_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Node derivatives of the monotone cubic interpolant (Fritsch-Butland weighted harmonic mean)."""
+    h = np.diff(x)
+    m = np.diff(y) / h
+    n = len(x)
+    if n == 2:
+        return np.array([m[0], m[0]])
+    d = np.zeros(n)
+    w1 = 2.0 * h[1:] + h[:-1]
+    w2 = h[1:] + 2.0 * h[:-1]
+    flat = (m[1:] * m[:-1] <= 0.0) | (m[1:] == 0.0) | (m[:-1] == 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hmean = (w1 / m[:-1] + w2 / m[1:]) / (w1 + w2)
+    d[1:-1] = np.where(flat, 0.0, 1.0 / np.where(flat, 1.0, hmean))
+    d[0] = _edge_slope(h[0], h[1], m[0], m[1])
+    d[-1] = _edge_slope(h[-1], h[-2], m[-1], m[-2])
+    return d
+
+
+class Curve:
+    """A tabulated curve y(x) evaluated by the C core (see the module docstring).
+
+    Parameters
+    ----------
+    x : array_like
+        Strictly increasing abscissae, 2 to :data:`MAX_POINTS` of them, in the unit the slot names
+        (stoichiometry for OCPs and solid diffusivities, mol/m^3 for electrolyte properties).
+    y : array_like
+        Values at ``x`` (V for OCPs, S/m for conductivity, m^2/s for diffusivities).
+    method : {"pchip", "linear"}
+        Interpolation between the nodes.
+    name : str
+        What the curve is (``"ocp_neg"``); errors name it.
+    source : str
+        Provenance (a paper, a PyBaMM function, a BPX file).
+
+    Curves compare and hash by their content, pickle, and feed :func:`battctl.cache.key`.
+    """
+
+    __slots__ = ("x", "y", "method", "name", "source", "_digest")
+
+    def __init__(self, x, y, method: str = "pchip", name: str = "curve", source: str = "") -> None:
+        if not isinstance(name, str) or not name:
+            raise TypeError("name: expected a non-empty string")
+        if method not in METHODS:
+            raise ValueError(f"{name}: method must be one of {METHODS}, got {method!r}")
+        try:
+            xa = np.array(x, dtype=np.float64, copy=True).ravel()
+            ya = np.array(y, dtype=np.float64, copy=True).ravel()
+        except (TypeError, ValueError) as exc:
+            raise TypeError(f"{name}: x and y must be real arrays ({exc})") from None
+        if xa.shape != ya.shape:
+            raise ValueError(f"{name}: x and y differ in length ({xa.size} and {ya.size})")
+        if not 2 <= xa.size <= MAX_POINTS:
+            raise ValueError(f"{name}: a table needs 2 to {MAX_POINTS} points, got {xa.size}")
+        if not (np.all(np.isfinite(xa)) and np.all(np.isfinite(ya))):
+            bad = int(np.flatnonzero(~(np.isfinite(xa) & np.isfinite(ya)))[0])
+            raise ValueError(f"{name}: the table holds a NaN or infinite value (point {bad})")
+        dx = np.diff(xa)
+        if np.any(dx <= 0.0):
+            k = int(np.flatnonzero(dx <= 0.0)[0])
+            raise ValueError(f"{name}: x must be strictly increasing (x[{k}] = {xa[k]:g}, x[{k + 1}] = {xa[k + 1]:g})")
+        xa.flags.writeable = False
+        ya.flags.writeable = False
+        for k, v in (("x", xa), ("y", ya), ("method", method), ("name", name), ("source", str(source))):
+            object.__setattr__(self, k, v)
+        h = hashlib.sha1(method.encode() + b"\0" + xa.tobytes() + ya.tobytes())
+        object.__setattr__(self, "_digest", h.hexdigest())
+
+    def __setattr__(self, key, value):
+        raise AttributeError("Curve is immutable")
+
+    @classmethod
+    def from_function(cls, f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, n: int = 1025,
+                      method: str = "pchip", name: str = "curve", source: str = "") -> "Curve":
+        """Sample ``f`` at ``n`` equal steps on ``[lo, hi]`` (a uniform grid: looked up by index in C)."""
+        if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
+            raise ValueError(f"{name}: need finite lo < hi, got [{lo}, {hi}]")
+        x = np.linspace(float(lo), float(hi), int(n))
+        y = np.asarray(f(x), dtype=np.float64) * np.ones_like(x)
+        return cls(x, y, method=method, name=name, source=source)
+
+    # ---- evaluation (the NumPy twin of csrc/dfn/model/curve.c) ---------------------------------
+    def slopes(self) -> np.ndarray:
+        """Node derivatives dy/dx of the interpolant."""
+        if self.method == "linear":
+            m = np.diff(self.y) / np.diff(self.x)
+            return np.concatenate([m, m[-1:]])
+        return pchip_slopes(self.x, self.y)
+
+    def _eval(self, xq, deriv: bool) -> np.ndarray:
+        xq = np.asarray(xq, dtype=np.float64)
+        x, y = self.x, self.y
+        k = np.clip(np.searchsorted(x, xq, side="right") - 1, 0, len(x) - 2)
+        h = x[k + 1] - x[k]
+        t = (xq - x[k]) / h
+        if self.method == "linear":
+            m = (y[k + 1] - y[k]) / h
+            val, der = y[k] + m * (xq - x[k]), m
+        else:
+            d = pchip_slopes(x, y)
+            t2, t3 = t * t, t * t * t
+            val = ((2 * t3 - 3 * t2 + 1) * y[k] + (t3 - 2 * t2 + t) * h * d[k]
+                   + (-2 * t3 + 3 * t2) * y[k + 1] + (t3 - t2) * h * d[k + 1])
+            der = ((6 * t2 - 6 * t) * (y[k] - y[k + 1]) / h + (3 * t2 - 4 * t + 1) * d[k]
+                   + (3 * t2 - 2 * t) * d[k + 1])
+            ends = self.slopes()[[0, -1]]
+            lo, hi = xq < x[0], xq > x[-1]
+            val = np.where(lo, y[0] + ends[0] * (xq - x[0]), np.where(hi, y[-1] + ends[1] * (xq - x[-1]), val))
+            der = np.where(lo, ends[0], np.where(hi, ends[1], der))
+        return der if deriv else val
+
+    def __call__(self, xq) -> np.ndarray:
+        """The interpolant at ``xq`` (linear continuation outside the table)."""
+        return self._eval(xq, False)
+
+    def derivative(self, xq) -> np.ndarray:
+        """dy/dx of the interpolant at ``xq``."""
+        return self._eval(xq, True)
+
+    @property
+    def domain(self) -> tuple[float, float]:
+        """(x[0], x[-1]): the range the table covers."""
+        return float(self.x[0]), float(self.x[-1])
+
+    # ---- identity ------------------------------------------------------------------------------
+    def digest(self) -> str:
+        """SHA-1 hex digest of the method and the table (what equality and hashing use)."""
+        return self._digest
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Curve) and other._digest == self._digest
+
+    def __hash__(self) -> int:
+        return hash(self._digest)
+
+    def __reduce__(self):
+        return (Curve, (np.array(self.x), np.array(self.y), self.method, self.name, self.source))
+
+    def __repr__(self) -> str:
+        return (f"Curve({self.name!r}, {self.method}, {self.x.size} points on [{self.x[0]:g}, {self.x[-1]:g}], "
+                f"digest {self._digest[:8]})")
+
+    def packed(self, scale: float = 1.0) -> np.ndarray:
+        """The layout the C core reads: [n, method code, scale, x..., y...]."""
+        head = np.array([self.x.size, METHODS.index(self.method) + 1, scale], dtype=np.float64)
+        return np.concatenate([head, self.x, self.y])
+
+    def cache_token(self) -> dict:
+        """What :func:`battctl.cache.key` hashes for a curve (method and table)."""
+        return {"curve": self.method, "x": np.asarray(self.x), "y": np.asarray(self.y)}
+
+
+def check_covers(curve: Optional[Curve], lo: float, hi: float, what: str) -> None:
+    """Raise ``ValueError`` naming ``curve`` when it does not cover [lo, hi] (``what`` says why)."""
+    if curve is None:
+        return
+    x0, x1 = curve.domain
+    tol = 1e-9 * max(1.0, abs(x1 - x0))
+    if x0 > lo + tol or x1 < hi - tol:
+        raise ValueError(f"{curve.name}: the table covers [{x0:g}, {x1:g}] but {what} needs [{lo:g}, {hi:g}]")
