@@ -10,6 +10,11 @@ from battctl import _core
 from battctl.cell import ocp_neg, ocv
 from battctl.params import (A123_MOURA2011, NO_SEI, PACK_ORDER, SEI_BASHASH2011, SEI_RAMADASS2004,
                             CellParameters, pack)
+from battctl.params._types import _OPTIONAL, CURVE_SLOTS
+
+
+def test_curve_slots_match_c():
+    assert tuple(name for name, _, _ in CURVE_SLOTS) == _core.DFN_CURVES
 
 
 def test_pack_order_matches_c_struct():
@@ -24,6 +29,8 @@ def test_pack_order_matches_c_struct():
     for obj, tag in ((A123_MOURA2011, "cell"), (SEI_RAMADASS2004, "sei")):
         for f in dataclasses.fields(obj):
             if f.name in ("source", "v_min_V", "v_max_V", "capacity_nominal_Ah"):
+                continue
+            if f.name in _OPTIONAL:   # curves go in the tail, temperatures into the Arrhenius factors
                 continue
             assert (tag, f.name) in used, f.name
 

@@ -142,12 +142,15 @@ class DFN:
         a_n = c.surface_area_neg_1_m
         eta_sd = phi1n - phi2[:, :lay.nn] - s.equilibrium_potential_V - jn * rfilm / a_n
         jsd = -s.exchange_current_A_m2 * a_n * np.exp(-0.5 * f_rt * eta_sd)
-        for which, j1, R, D, a, nr, w in (
-                ("neg", jn - jsd, c.radius_neg_m, c.diffusivity_neg_m2_s,
-                 3 * c.solid_fraction_neg / c.radius_neg_m, lay.nr_n, None),
-                ("pos", y[:, lay.J("p")], c.radius_pos_m, c.diffusivity_pos_m2_s,
-                 3 * c.solid_fraction_pos / c.radius_pos_m, lay.nr_p, None)):
+        for which, j1, R, a, nr in (
+                ("neg", jn - jsd, c.radius_neg_m, 3 * c.solid_fraction_neg / c.radius_neg_m, lay.nr_n),
+                ("pos", y[:, lay.J("p")], c.radius_pos_m, 3 * c.solid_fraction_pos / c.radius_pos_m, lay.nr_p)):
             cs = y[:, lay.cs(which[0])]
+            # the diffusivity the C core uses: its curve at the outer shell, or the (Arrhenius-scaled) constant
+            slot = _core.DFN_CURVES.index(f"diffusivity_{which}")
+            cmax = c.conc_max_neg_mol_m3 if which == "neg" else c.conc_max_pos_mol_m3
+            D = _core.dfn_curve(self._model, slot, np.ascontiguousarray(cs[..., -1] / cmax).ravel())[0].reshape(
+                cs.shape[:-1])
             rf = np.arange(nr + 1) * (R / nr)
             wts = (rf[1:] ** 3 - rf[:-1] ** 3) / R ** 3
             out[f"cs_avg_{which}_mol_m3"] = cs @ wts

@@ -1,7 +1,8 @@
 """Open-circuit potentials, electrolyte conductivity, OCV(SOC) and the SOC <-> stoichiometry maps.
 
-The curves are the ones of ``csrc/dfn/model/ocp.c`` (sources there): graphite of Ramadass et al. (2004),
-LiFePO4 of Afshar et al. (2017), conductivity of Valoen and Reimers (2005).
+The built-in curves are the ones of ``csrc/dfn/model/ocp.c`` (sources there): graphite of Ramadass et al. (2004),
+LiFePO4 of Afshar et al. (2017), conductivity of Valoen and Reimers (2005).  A cell with tabulated OCPs
+(:class:`~battctl.params.curves.Curve` in ``ocp_neg`` / ``ocp_pos``) uses those in :func:`ocv`.
 """
 from __future__ import annotations
 
@@ -49,7 +50,18 @@ def soc_from_theta_neg(theta_n, cell: CellParameters) -> np.ndarray:
     return (t - cell.theta_neg_0pct) / (cell.theta_neg_100pct - cell.theta_neg_0pct)
 
 
+def electrode_ocp(cell: CellParameters, electrode: str, x) -> np.ndarray:
+    """The cell's open-circuit potential [V] of ``electrode`` ("neg" or "pos") at stoichiometry ``x``:
+    its tabulated curve where the cell has one, else the built-in closed form."""
+    if electrode not in ("neg", "pos"):
+        raise ValueError(f"electrode: 'neg' or 'pos', got {electrode!r}")
+    curve = cell.ocp_neg if electrode == "neg" else cell.ocp_pos
+    if curve is not None:
+        return curve(as_array(x, "x").reshape(np.shape(x)))
+    return ocp_neg(x) if electrode == "neg" else ocp_pos(x)
+
+
 def ocv(soc, cell: CellParameters) -> np.ndarray:
-    """Open-circuit voltage U_p(theta_p(SOC)) - U_n(theta_n(SOC)) [V]."""
+    """Open-circuit voltage U_p(theta_p(SOC)) - U_n(theta_n(SOC)) [V] (the cell's curves)."""
     tn, tp = stoichiometry(soc, cell)
-    return ocp_pos(tp) - ocp_neg(tn)
+    return electrode_ocp(cell, "pos", tp) - electrode_ocp(cell, "neg", tn)

@@ -8,6 +8,9 @@ A :class:`Curve` holds strictly increasing abscissae ``x`` and values ``y`` and 
   -- the algorithm of :class:`scipy.interpolate.PchipInterpolator`, which the tests take as the
   independent reference.  It keeps a monotone table monotone (an OCP table stays decreasing) and is
   continuously differentiable, so Newton's Jacobian stays analytic.
+- ``"hermite"``: the cubic Hermite interpolant of given node values and node derivatives ``dydx``
+  (fourth-order accurate: for a sampled function whose derivative is known, as PyBaMM's and the
+  built-in closed forms are).
 - ``"linear"``: piecewise linear (its derivative jumps at the nodes).
 
 Outside ``[x[0], x[-1]]`` both continue linearly with the end value and end slope (a Newton iterate
@@ -27,7 +30,7 @@ import numpy as np
 
 #: The most points a curve may have (the C model holds its tables inline: ``csrc/dfn/model/curve.h``).
 MAX_POINTS = 2049
-METHODS = ("pchip", "linear")
+METHODS = ("pchip", "linear", "hermite")
 
 
 def _edge_slope(h0: float, h1: float, m0: float, m1: float) -> float:
@@ -69,19 +72,21 @@ class Curve:
         (stoichiometry for OCPs and solid diffusivities, mol/m^3 for electrolyte properties).
     y : array_like
         Values at ``x`` (V for OCPs, S/m for conductivity, m^2/s for diffusivities).
-    method : {"pchip", "linear"}
+    method : {"pchip", "linear", "hermite"}
         Interpolation between the nodes.
     name : str
         What the curve is (``"ocp_neg"``); errors name it.
     source : str
         Provenance (a paper, a PyBaMM function, a BPX file).
+    dydx : array_like, optional
+        Node derivatives (y's unit per x's unit); required by, and only allowed with, ``"hermite"``.
 
     Curves compare and hash by their content, pickle, and feed :func:`battctl.cache.key`.
     """
 
-    __slots__ = ("x", "y", "method", "name", "source", "_digest")
+    __slots__ = ("x", "y", "dydx", "method", "name", "source", "_digest")
 
-    def __init__(self, x, y, method: str = "pchip", name: str = "curve", source: str = "") -> None:
+    def __init__(self, x, y, method: str = "pchip", name: str = "curve", source: str = "", dydx=None) -> None:
         if not isinstance(name, str) or not name:
             raise TypeError("name: expected a non-empty string")
         if method not in METHODS:
@@ -102,11 +107,19 @@ class Curve:
         if np.any(dx <= 0.0):
             k = int(np.flatnonzero(dx <= 0.0)[0])
             raise ValueError(f"{name}: x must be strictly increasing (x[{k}] = {xa[k]:g}, x[{k + 1}] = {xa[k + 1]:g})")
+        if (dydx is None) != (method != "hermite"):
+            raise ValueError(f"{name}: dydx is required by method 'hermite' and only allowed with it")
+        da = None
+        if dydx is not None:
+            da = np.array(dydx, dtype=np.float64, copy=True).ravel()
+            if da.shape != xa.shape or not np.all(np.isfinite(da)):
+                raise ValueError(f"{name}: dydx must be {xa.size} finite values")
+            da.flags.writeable = False
         xa.flags.writeable = False
         ya.flags.writeable = False
-        for k, v in (("x", xa), ("y", ya), ("method", method), ("name", name), ("source", str(source))):
+        for k, v in (("x", xa), ("y", ya), ("dydx", da), ("method", method), ("name", name), ("source", str(source))):
             object.__setattr__(self, k, v)
-        h = hashlib.sha1(method.encode() + b"\0" + xa.tobytes() + ya.tobytes())
+        h = hashlib.sha1(method.encode() + b"\0" + xa.tobytes() + ya.tobytes() + (b"" if da is None else da.tobytes()))
         object.__setattr__(self, "_digest", h.hexdigest())
 
     def __setattr__(self, key, value):
@@ -114,13 +127,49 @@ class Curve:
 
     @classmethod
     def from_function(cls, f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, n: int = 1025,
-                      method: str = "pchip", name: str = "curve", source: str = "") -> "Curve":
-        """Sample ``f`` at ``n`` equal steps on ``[lo, hi]`` (a uniform grid: looked up by index in C)."""
+                      method: str = "pchip", name: str = "curve", source: str = "",
+                      dfdx: Optional[Callable[[np.ndarray], np.ndarray]] = None, spacing: str = "uniform") -> "Curve":
+        """Sample ``f`` at ``n`` nodes on ``[lo, hi]``.
+
+        Parameters
+        ----------
+        f : callable
+            The function (vectorised over a NumPy array).
+        lo, hi : float
+            The interval (in x's unit).
+        n : int
+            Nodes (2 to :data:`MAX_POINTS`).
+        method : {"pchip", "linear", "hermite"}
+            With ``"hermite"``, ``dfdx`` gives the node derivatives.
+        spacing : {"uniform", "adaptive"}
+            ``"uniform"``: equal steps (looked up by index in C).  ``"adaptive"``: nodes spaced so that
+            h^p times the p-th derivative is equal over the interval (p = 4 for ``"hermite"``, 3 for
+            ``"pchip"``, 2 for ``"linear"``: the leading error term of each), the derivative
+            estimated by finite differences on a 16-times finer uniform grid -- steep ends, like an
+            OCP's, get the nodes.
+        """
         if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
             raise ValueError(f"{name}: need finite lo < hi, got [{lo}, {hi}]")
-        x = np.linspace(float(lo), float(hi), int(n))
+        if spacing not in ("uniform", "adaptive"):
+            raise ValueError(f"spacing: 'uniform' or 'adaptive', got {spacing!r}")
+        n = int(n)
+        if spacing == "uniform":
+            x = np.linspace(float(lo), float(hi), n)
+        else:
+            p = {"hermite": 4, "pchip": 3, "linear": 2}.get(method, 3)
+            fine = np.linspace(float(lo), float(hi), 16 * n + 1)
+            g = np.asarray(f(fine), dtype=np.float64)
+            der = np.abs(np.diff(g, p)) / (fine[1] - fine[0]) ** p
+            dens = np.concatenate([der, np.repeat(der[-1:], p)]) ** (1.0 / p)
+            dens = dens + 1e-3 * dens.mean() + 1e-300   # a floor: flat stretches keep some nodes
+            cum = np.concatenate([[0.0], np.cumsum(0.5 * (dens[1:] + dens[:-1]) * np.diff(fine))])
+            x = np.interp(np.linspace(0.0, cum[-1], n), cum, fine)
+            x[0], x[-1] = lo, hi
         y = np.asarray(f(x), dtype=np.float64) * np.ones_like(x)
-        return cls(x, y, method=method, name=name, source=source)
+        d = None if method != "hermite" else np.asarray(dfdx(x), dtype=np.float64) * np.ones_like(x)
+        if method == "hermite" and dfdx is None:
+            raise ValueError(f"{name}: method 'hermite' needs dfdx")
+        return cls(x, y, method=method, name=name, source=source, dydx=d)
 
     # ---- evaluation (the NumPy twin of csrc/dfn/model/curve.c) ---------------------------------
     def slopes(self) -> np.ndarray:
@@ -128,6 +177,8 @@ class Curve:
         if self.method == "linear":
             m = np.diff(self.y) / np.diff(self.x)
             return np.concatenate([m, m[-1:]])
+        if self.method == "hermite":
+            return np.array(self.dydx)
         return pchip_slopes(self.x, self.y)
 
     def _eval(self, xq, deriv: bool) -> np.ndarray:
@@ -140,7 +191,7 @@ class Curve:
             m = (y[k + 1] - y[k]) / h
             val, der = y[k] + m * (xq - x[k]), m
         else:
-            d = pchip_slopes(x, y)
+            d = self.slopes()
             t2, t3 = t * t, t * t * t
             val = ((2 * t3 - 3 * t2 + 1) * y[k] + (t3 - 2 * t2 + t) * h * d[k]
                    + (-2 * t3 + 3 * t2) * y[k + 1] + (t3 - t2) * h * d[k + 1])
@@ -177,20 +228,24 @@ class Curve:
         return hash(self._digest)
 
     def __reduce__(self):
-        return (Curve, (np.array(self.x), np.array(self.y), self.method, self.name, self.source))
+        d = None if self.dydx is None else np.array(self.dydx)
+        return (Curve, (np.array(self.x), np.array(self.y), self.method, self.name, self.source, d))
 
     def __repr__(self) -> str:
         return (f"Curve({self.name!r}, {self.method}, {self.x.size} points on [{self.x[0]:g}, {self.x[-1]:g}], "
                 f"digest {self._digest[:8]})")
 
     def packed(self, scale: float = 1.0) -> np.ndarray:
-        """The layout the C core reads: [n, method code, scale, x..., y...]."""
+        """The layout the C core reads: [n, method code, scale, x..., y...(, dydx...)]."""
         head = np.array([self.x.size, METHODS.index(self.method) + 1, scale], dtype=np.float64)
-        return np.concatenate([head, self.x, self.y])
+        return np.concatenate([head, self.x, self.y] + ([] if self.dydx is None else [self.dydx]))
 
     def cache_token(self) -> dict:
         """What :func:`battctl.cache.key` hashes for a curve (method and table)."""
-        return {"curve": self.method, "x": np.asarray(self.x), "y": np.asarray(self.y)}
+        tok = {"curve": self.method, "x": np.asarray(self.x), "y": np.asarray(self.y)}
+        if self.dydx is not None:
+            tok["dydx"] = np.asarray(self.dydx)
+        return tok
 
 
 def check_covers(curve: Optional[Curve], lo: float, hi: float, what: str) -> None:

@@ -50,7 +50,18 @@ static PyObject *py_model(PyObject *module, PyObject *args)
         return bc_errorf(PyExc_ValueError, "window: expected 0 < v_min < v_max, finite, got (%g, %g) V", vw[0], vw[1]);
     }
     int nn, ns, np, nrn, nrp;
-    if (bc_arr_size_is(&par, bc_dfn_param_count()) < 0 || bc_arr_finite(&par) < 0 || !PyTuple_Check(mesh)) {
+    const npy_intp npar = bc_dfn_param_count();
+    if (par.a != NULL && PyArray_SIZE(par.a) < npar) {
+        bc_arr_release(&par);
+        return bc_errorf(PyExc_ValueError, "params: expected at least %d values (battctl.params.pack), got %lld",
+                         (int)npar, (long long)PyArray_SIZE(par.a));
+    }
+    for (npy_intp k = 0; k < npar; ++k)  /* the scalars (the curve tail is checked slot by slot in C) */
+        if (!isfinite(bc_arr_f64(&par)[k])) {
+            bc_arr_release(&par);
+            return bc_errorf(PyExc_ValueError, "params: %s is not finite", bc_dfn_param_name((int)k));
+        }
+    if (!PyTuple_Check(mesh)) {
         if (!PyErr_Occurred()) PyErr_SetString(PyExc_TypeError, "mesh: expected a tuple (nn, ns, np, nr_n, nr_p)");
         bc_arr_release(&par);
         return NULL;
@@ -61,12 +72,17 @@ static PyObject *py_model(PyObject *module, PyObject *args)
     }
     bc_dfn_params p;
     bc_dfn_params_unpack(bc_arr_f64(&par), &p);
-    bc_arr_release(&par);
     bc_dfn_model *m = (bc_dfn_model *)malloc(sizeof *m);
-    if (m == NULL) return PyErr_NoMemory();
+    if (m == NULL) {
+        bc_arr_release(&par);
+        return PyErr_NoMemory();
+    }
     bc_err err;
     bc_err_clear(&err);
-    if (bc_dfn_model_init(m, &p, nn, ns, np, nrn, nrp, &err) != BC_OK) {
+    int st = bc_dfn_model_init_curves(m, &p, bc_arr_f64(&par) + npar, (int64_t)(PyArray_SIZE(par.a) - npar), nn, ns,
+                                      np, nrn, nrp, &err);
+    bc_arr_release(&par);
+    if (st != BC_OK) {
         free(m);
         return bc_raise(module, &err, NULL);
     }
@@ -262,6 +278,39 @@ static PyObject *py_rest_state(PyObject *module, PyObject *args)
     return (PyObject *)y;
 }
 
+static PyObject *py_curve(PyObject *module, PyObject *args)
+{
+    (void)module;
+    const bc_dfn_model *m;
+    bc_code slot = BC_CODE("slot", 0, BC_DFN_NCURVE - 1);
+    bc_arr x = BC_ARR("x", NPY_FLOAT64, 1, 1);
+    if (!bc_parse(args, "O&O&O&", "dfn_curve", "model, slot, x", bc_conv_dfn_model, &m, bc_conv_code, &slot,
+                  bc_conv_array, &x))
+        return NULL;
+    npy_intp n = PyArray_SIZE(x.a);
+    PyArrayObject *v = new_vector(n), *d = new_vector(n);
+    if (v == NULL || d == NULL) {
+        Py_XDECREF(v);
+        Py_XDECREF(d);
+        bc_arr_release(&x);
+        return NULL;
+    }
+    const double *xq = bc_arr_f64(&x);
+    double *pv = (double *)PyArray_DATA(v), *pd = (double *)PyArray_DATA(d);
+    for (npy_intp k = 0; k < n; ++k) {
+        switch ((int)slot.value) {
+        case BC_DFN_CV_OCP_NEG: pv[k] = bc_dfn_ocp(m, 0, xq[k], &pd[k]); break;
+        case BC_DFN_CV_OCP_POS: pv[k] = bc_dfn_ocp(m, 1, xq[k], &pd[k]); break;
+        case BC_DFN_CV_KAPPA_E: pv[k] = bc_dfn_kappa(m, xq[k], &pd[k]); break;
+        case BC_DFN_CV_DIFF_E: pv[k] = bc_dfn_diff_e(m, xq[k], &pd[k]); break;
+        case BC_DFN_CV_DIFF_NEG: pv[k] = bc_dfn_diff_s(m, 0, xq[k], &pd[k]); break;
+        default: pv[k] = bc_dfn_diff_s(m, 1, xq[k], &pd[k]); break;
+        }
+    }
+    bc_arr_release(&x);
+    return Py_BuildValue("NN", (PyObject *)v, (PyObject *)d);
+}
+
 PyObject *bc_dfn_stats_tuple(const bc_dfn_stats *st)
 {
     long v[BC_DFN_NSTAT];
@@ -331,6 +380,8 @@ int bc_dfn_add_names(PyObject *module)
     for (int k = 0; k < BC_DFN_NLIM; ++k) terms[k + 1] = bc_dfn_limit_names[k];
     if (bc_add_names(module, "DFN_PARAMS", params, np) < 0 ||
         bc_add_names(module, "DFN_MODES", bc_dfn_mode_names, BC_DFN_NMODE) < 0 ||
+        bc_add_names(module, "DFN_CURVES", bc_dfn_curve_names, BC_DFN_NCURVE) < 0 ||
+        PyModule_AddIntConstant(module, "DFN_CURVE_MAXN", BC_CURVE_MAXN) < 0 ||
         bc_add_names(module, "DFN_OUTPUTS", bc_dfn_output_names, BC_DFN_NOUT) < 0 ||
         bc_add_names(module, "DFN_LIMITS", bc_dfn_limit_names, BC_DFN_NLIM) < 0 ||
         bc_add_names(module, "DFN_TERMINATIONS", terms, BC_DFN_NLIM + 1) < 0 ||
@@ -350,6 +401,8 @@ PyMethodDef bc_dfn_model_methods[] = {
     { "dfn_jacobian", py_jacobian, METH_VARARGS,
       "dfn_jacobian(model, y, yp, cj, mode, value, floor[, analytic]) -> (dense matrix, colours)." },
     { "dfn_mass", py_mass, METH_VARARGS, "dfn_mass(model) -> the diagonal of dF/dy'." },
+    { "dfn_curve", py_curve, METH_VARARGS,
+      "dfn_curve(model, slot, x) -> (y, dy/dx): material curve `slot` (DFN_CURVES) of the model at x." },
     { "dfn_rest_state", py_rest_state, METH_VARARGS, "dfn_rest_state(model, soc, delta) -> the rested state." },
     { NULL, NULL, 0, NULL },
 };

@@ -9,28 +9,6 @@
 
 #include "dfn/model/jac_sparse.h"
 
-/* Derivatives of the material curves of ocp.c (zero where ocp.c clamps). */
-static double docp_neg(double x)
-{
-    if (x < 1e-6 || x > 1.0) return 0.0;
-    double sx = sqrt(x);
-    return 0.1387 + 0.0145 / sx + 0.0172 / (x * x) - 0.00285 / (x * x * sx) - 4.212 * exp(0.9 - 15.0 * x)
-           - 0.7984 * 0.4465 * exp(0.4465 * x - 0.4108);
-}
-
-static double docp_pos(double y)
-{
-    return -0.020269 - 75.0 * exp(-150.0 * y) - 27.0 * exp(-30.0 * (1.0 - y));
-}
-
-static double dkappa_e(double c, double T)
-{
-    double s = (-10.5 + 0.668e-3 * c + 0.494e-6 * c * c) + (0.074 - 1.78e-5 * c - 8.86e-10 * c * c) * T
-               + (-6.96e-5 + 2.8e-8 * c) * T * T;
-    double ds = (0.668e-3 + 0.988e-6 * c) + (-1.78e-5 - 1.772e-9 * c) * T + 2.8e-8 * T * T;
-    return 1e-4 * (s * s + 2.0 * c * s * ds);
-}
-
 /* Position of entry (row, col) in the CSC arrays (the pattern contains it by construction). */
 static inline sunindextype at(const bc_dfn_csc *csc, int64_t row, int64_t col)
 {
@@ -121,23 +99,39 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
         for (int side = -1; side <= 1; side += 2) {
             int jx = ix + side;
             if (jx < 0 || jx >= nx) continue;
-            int r2 = bc_dfn_region(m, jx);
             int64_t jce = bc_dfn_i_ce(m, jx), jphi2 = bc_dfn_i_phi2(m, jx);
-            /* concentration flux of this face, seen from node ix: +(c2 - ce)/rc on the right,
-               -(ce - c2)/rc on the left: both give d res/d ce = +1/(rc dx), d/d c2 = -1/(rc dx) */
-            double rc = m->hd[r] + m->hd[r2];
-            add(csc, val, ice, ice, 1.0 / (rc * dx), &bad);
-            add(csc, val, ice, jce, -1.0 / (rc * dx), &bad);
-            /* ionic current of the face, oriented from the lower to the higher index */
+            /* ionic current and concentration flux of the face, oriented from the lower to the higher index */
             int lo = side > 0 ? ix : jx, hi = side > 0 ? jx : ix;
             int rlo = bc_dfn_region(m, lo), rhi = bc_dfn_region(m, hi);
             double clo = y[bc_dfn_i_ce(m, lo)], chi = y[bc_dfn_i_ce(m, hi)];
-            double klo = bc_kappa_e(clo, p->T) * m->epsb[rlo], khi = bc_kappa_e(chi, p->T) * m->epsb[rhi];
             double dxlo = region_dx(m, rlo), dxhi = region_dx(m, rhi);
+            /* concentration flux (chi - clo) / (h_lo + h_hi), h = 0.5 dx / (D2(c) eps2^b); the row holds
+             * -(flux_right - flux_left) / dx, i.e. -side * flux / dx */
+            double hlo = m->hd[rlo], hhi = m->hd[rhi], dhlo = 0.0, dhhi = 0.0;
+            if (m->tab_de) {
+                double dDlo, dDhi, Dlo = bc_dfn_diff_e(m, clo, &dDlo), Dhi = bc_dfn_diff_e(m, chi, &dDhi);
+                hlo = 0.5 * dxlo / (Dlo * m->epsb[rlo]);
+                hhi = 0.5 * dxhi / (Dhi * m->epsb[rhi]);
+                dhlo = -hlo * dDlo / Dlo;
+                dhhi = -hhi * dDhi / Dhi;
+            }
+            double rc = hlo + hhi;
+            if (!m->tab_de) {  /* constant D2: d res / d ce = 1/(rc dx), d / d c_neighbour = -1/(rc dx) */
+                add(csc, val, ice, ice, 1.0 / (rc * dx), &bad);
+                add(csc, val, ice, jce, -1.0 / (rc * dx), &bad);
+            } else {
+                double flux = (chi - clo) / rc;
+                double dflux_lo = -1.0 / rc - flux / rc * dhlo, dflux_hi = 1.0 / rc - flux / rc * dhhi;
+                double cs_ = -(side > 0 ? 1.0 : -1.0) / dx;
+                add(csc, val, ice, bc_dfn_i_ce(m, lo), cs_ * dflux_lo, &bad);
+                add(csc, val, ice, bc_dfn_i_ce(m, hi), cs_ * dflux_hi, &bad);
+            }
+            double dklo, dkhi;
+            double klo = bc_dfn_kappa(m, clo, &dklo) * m->epsb[rlo], khi = bc_dfn_kappa(m, chi, &dkhi) * m->epsb[rhi];
             double Re = 0.5 * dxlo / klo + 0.5 * dxhi / khi;
             double num = -(y[bc_dfn_i_phi2(m, hi)] - y[bc_dfn_i_phi2(m, lo)]) + m->gamma_D * (log(chi) - log(clo));
-            double dRe_dclo = -0.5 * dxlo / (klo * klo) * dkappa_e(clo, p->T) * m->epsb[rlo];
-            double dRe_dchi = -0.5 * dxhi / (khi * khi) * dkappa_e(chi, p->T) * m->epsb[rhi];
+            double dRe_dclo = -0.5 * dxlo / (klo * klo) * dklo * m->epsb[rlo];
+            double dRe_dchi = -0.5 * dxhi / (khi * khi) * dkhi * m->epsb[rhi];
             double di_dphilo = 1.0 / Re, di_dphihi = -1.0 / Re;
             double di_dclo = -m->gamma_D / (clo * Re) - num / (Re * Re) * dRe_dclo;
             double di_dchi = m->gamma_D / (chi * Re) - num / (Re * Re) * dRe_dchi;
@@ -194,13 +188,16 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
             double d_etasd[NV] = { 0, 0, 1.0, -1.0, -d_drop[VJ], -d_drop[VD] };
             for (int q = 0; q < NV; ++q) d_jsd[q] = jsd * (-0.5 * f) * d_etasd[q];
         }
-        double j1 = J - jsd, g = r == 0 ? m->csg_n : m->csg_p;
+        double j1 = J - jsd, g = r == 0 ? m->csg_n : m->csg_p, dg = 0.0;
+        if (r == 0 ? m->tab_ds_n : m->tab_ds_p) g = bc_dfn_surf_gain(m, r == 0 ? 0 : 1, y[icN], &dg);
         double csurf = y[icN] - j1 * g;
         for (int q = 0; q < NV; ++q) {
             d_j1[q] = (q == VJ ? 1.0 : 0.0) - d_jsd[q];
-            d_cs[q] = (q == VN ? 1.0 : 0.0) - g * d_j1[q];
+            d_cs[q] = (q == VN ? 1.0 - j1 * dg : 0.0) - g * d_j1[q];
         }
-        double du = (r == 0 ? docp_neg(csurf / cmax) : docp_pos(csurf / cmax)) / cmax;
+        double du;
+        (void)bc_dfn_ocp(m, r == 0 ? 0 : 1, csurf / cmax, &du);
+        du /= cmax;
         for (int q = 0; q < NV; ++q)
             d_eta[q] = (q == VP1 ? 1.0 : 0.0) - (q == VP2 ? 1.0 : 0.0) - du * d_cs[q] - d_drop[q];
         double prod = ce * csurf * (cmax - csurf);
@@ -225,6 +222,9 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
         /* ---- shells */
         const double *gin = r == 0 ? m->gin_n : m->gin_p, *gout = r == 0 ? m->gout_n : m->gout_p;
         const double gsurf = r == 0 ? m->gsurf_n : m->gsurf_p;
+        const int var_d = r == 0 ? m->tab_ds_n : m->tab_ds_p;
+        const double *cs = y + ics, icm = 1.0 / cmax, idr = 1.0 / (r == 0 ? m->dr_n : m->dr_p);
+        const double *fin = r == 0 ? m->fin_n : m->fin_p, *fout = r == 0 ? m->fout_n : m->fout_p;
         for (int i = 0; i < nr; ++i) {
             /* the shells' constant diffusion entries by their precomputed positions (most of the
              * matrix's entries: a search per entry was half the evaluation) */
@@ -233,14 +233,34 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
                 bad |= 2;  /* not in the pattern: a bug */
                 continue;
             }
-            if (i > 0) {
-                val[q3[1]] += gin[i];
-                val[q3[0]] -= gin[i];
+            if (var_d && nr > 1) {
+                /* face flux q = 0.5 (D_i + D_{i+1}) (c_{i+1} - c_i) / dr, D_i = D(c_i / c_max): the row is
+                 * dc_i/dt - fout_i q_out + fin_i q_in */
+                double dDi, Di = bc_dfn_diff_s(m, r == 0 ? 0 : 1, cs[i] * icm, &dDi);
+                dDi *= icm;
+                if (i > 0) {
+                    double dDm, Dm = bc_dfn_diff_s(m, r == 0 ? 0 : 1, cs[i - 1] * icm, &dDm), dc = cs[i] - cs[i - 1];
+                    double a0 = fin[i] * idr;
+                    val[q3[1]] += a0 * (0.5 * (Dm + Di) + 0.5 * dDi * dc);
+                    val[q3[0]] += a0 * (-0.5 * (Dm + Di) + 0.5 * dDm * icm * dc);
+                }
+                if (i + 1 < nr) {
+                    double dDp, Dp = bc_dfn_diff_s(m, r == 0 ? 0 : 1, cs[i + 1] * icm, &dDp), dc = cs[i + 1] - cs[i];
+                    double a1 = fout[i] * idr;
+                    val[q3[2]] -= a1 * (0.5 * (Di + Dp) + 0.5 * dDp * icm * dc);
+                    val[q3[1]] -= a1 * (-0.5 * (Di + Dp) + 0.5 * dDi * dc);
+                }
+            } else {
+                if (i > 0) {
+                    val[q3[1]] += gin[i];
+                    val[q3[0]] -= gin[i];
+                }
+                if (i + 1 < nr) {
+                    val[q3[2]] -= gout[i];
+                    val[q3[1]] += gout[i];
+                }
             }
-            if (i + 1 < nr) {
-                val[q3[2]] -= gout[i];
-                val[q3[1]] += gout[i];
-            } else {  /* out = -gsurf j1, subtracted */
+            if (i + 1 == nr) {  /* out = -gsurf j1, subtracted */
                 for (int q = 0; q < NV; ++q)
                     if (col[q] >= 0 && d_j1[q] != 0.0) add(csc, val, ics + i, col[q], gsurf * d_j1[q], &bad);
             }

@@ -12,6 +12,7 @@
 #include <stdint.h>
 
 #include "core/status.h"
+#include "dfn/model/curve.h"
 
 /* Every field is a double in SI units, in this order. */
 #define BC_DFN_PARAMS(X)                                                                         \
@@ -50,6 +51,16 @@ int bc_dfn_param_count(void);
 const char *bc_dfn_param_name(int k);
 /* Fill p from a packed array of bc_dfn_param_count() doubles. */
 void bc_dfn_params_unpack(const double *packed, bc_dfn_params *p);
+
+/* Material-curve slots (battctl.params.CURVE_SLOTS, same order): NONE in a slot keeps the built-in
+ * closed form (the A123 cell's OCPs, Valoen-Reimers conductivity) or the constant diffusivity. */
+#define BC_DFN_CURVES(X)                                                                                \
+    X(OCP_NEG, "ocp_neg") X(OCP_POS, "ocp_pos") X(KAPPA_E, "conductivity_e") X(DIFF_E, "diffusivity_e")  \
+    X(DIFF_NEG, "diffusivity_neg") X(DIFF_POS, "diffusivity_pos")
+#define BC_DFN_CURVE_ENUM(id, name) BC_DFN_CV_##id,
+enum { BC_DFN_CURVES(BC_DFN_CURVE_ENUM) BC_DFN_NCURVE };
+#undef BC_DFN_CURVE_ENUM
+extern const char *const bc_dfn_curve_names[BC_DFN_NCURVE];
 
 /* Input modes of the last (current) equation: the cell current [A], terminal voltage [V] or power [W]. */
 #define BC_DFN_MODES(X) X(CURRENT, "current") X(VOLTAGE, "voltage") X(POWER, "power")
@@ -97,6 +108,8 @@ typedef struct bc_dfn_model {
     double inv_dx[3];
     double inv_cmax_n, inv_cmax_p, inv_af;  /* 1/c1max; 1/(alpha F/RT) [V] */
     double rsei_a, film_a;   /* R_SEI / a_n, 1 / (kappa_P a_n): J R_film / a_n = J (rsei_a + film_a delta) */
+    int tab_de, tab_ds_n, tab_ds_p;  /* concentration-dependent diffusivities (curves given) */
+    bc_curve cv[BC_DFN_NCURVE];      /* the material curves (kind NONE: built-in), last: large */
 } bc_dfn_model;
 
 /* Region of x-node m: 0 anode, 1 separator, 2 cathode. */
@@ -133,9 +146,18 @@ static inline int64_t bc_dfn_i_cs(const bc_dfn_model *m, int ix, int shell)
 }
 static inline int64_t bc_dfn_i_I(const bc_dfn_model *m) { return m->n - 1; }
 
-/* Validate the mesh and parameters and precompute the geometry. */
+/* Validate the mesh and parameters and precompute the geometry (built-in curves). */
 int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, int np, int nr_n, int nr_p,
                       bc_err *err);
+
+/* The same with material curves: `tail` holds, per slot of BC_DFN_CURVES in order,
+ * [n, kind, scale, x_0 .. x_{n-1}, y_0 .. y_{n-1}] and, for kind HERMITE, dy/dx at the nodes
+ * (n = 0: the built-in, then just [0, 0, 0]);
+ * tail_len its length (0 or NULL tail: all built-in). */
+int bc_dfn_model_init_curves(bc_dfn_model *m, const bc_dfn_params *p, const double *tail, int64_t tail_len, int nn,
+                             int ns, int np, int nr_n, int nr_p, bc_err *err);
+
+
 
 /* Residual F(t, y, y') of the DAE under input `mode` with value `value` (A, V or W).
  * Returns 1 (recoverable: IDA retries with a smaller step) if an electrolyte concentration is <= 0. */
@@ -179,5 +201,53 @@ double bc_ocp_pos(double x);
 double bc_dfn_ocv(const bc_dfn_model *m, double soc);
 /* Electrolyte conductivity [S/m] at concentration c [mol/m^3] and temperature T [K]. */
 double bc_kappa_e(double c, double T);
+/* Their derivatives (zero where ocp.c clamps), d kappa / d c at T. */
+double bc_docp_neg(double x);
+double bc_docp_pos(double x);
+double bc_dkappa_e(double c, double T);
+
+/* The material curves of a model, built-in or tabulated: the value and, with d != NULL, the
+ * derivative.  A built-in diffusivity is the (Arrhenius-scaled) constant of the parameters. */
+static inline double bc_dfn_ocp(const bc_dfn_model *m, int electrode, double x, double *d)
+{
+    const bc_curve *c = &m->cv[electrode == 0 ? BC_DFN_CV_OCP_NEG : BC_DFN_CV_OCP_POS];
+    if (c->kind != BC_CURVE_NONE) return bc_curve_eval(c, x, d);
+    if (d) *d = electrode == 0 ? bc_docp_neg(x) : bc_docp_pos(x);
+    return electrode == 0 ? bc_ocp_neg(x) : bc_ocp_pos(x);
+}
+static inline double bc_dfn_kappa(const bc_dfn_model *m, double ce, double *d)  /* [S/m] */
+{
+    const bc_curve *c = &m->cv[BC_DFN_CV_KAPPA_E];
+    if (c->kind != BC_CURVE_NONE) return bc_curve_eval(c, ce, d);
+    if (d) *d = bc_dkappa_e(ce, m->p.T);
+    return bc_kappa_e(ce, m->p.T);
+}
+static inline double bc_dfn_diff_e(const bc_dfn_model *m, double ce, double *d)  /* [m^2/s] */
+{
+    const bc_curve *c = &m->cv[BC_DFN_CV_DIFF_E];
+    if (c->kind != BC_CURVE_NONE) return bc_curve_eval(c, ce, d);
+    if (d) *d = 0.0;
+    return m->p.D2;
+}
+static inline double bc_dfn_diff_s(const bc_dfn_model *m, int electrode, double x, double *d)  /* at stoichiometry x */
+{
+    const bc_curve *c = &m->cv[electrode == 0 ? BC_DFN_CV_DIFF_NEG : BC_DFN_CV_DIFF_POS];
+    if (c->kind != BC_CURVE_NONE) return bc_curve_eval(c, x, d);
+    if (d) *d = 0.0;
+    return electrode == 0 ? m->p.D1_n : m->p.D1_p;
+}
+
+/* dr / (2 a_geo F D(c_N / c_max)): the surface concentration c1s = c_N - J_1 times this, with the
+ * diffusivity of the outer shell's concentration c_N where it depends on concentration (d: the
+ * derivative with respect to c_N). */
+static inline double bc_dfn_surf_gain(const bc_dfn_model *m, int electrode, double c_last, double *d)
+{
+    const double icm = electrode == 0 ? m->inv_cmax_n : m->inv_cmax_p;
+    const double base = electrode == 0 ? m->dr_n / (2.0 * m->ageo_n * BC_FARADAY)
+                                       : m->dr_p / (2.0 * m->ageo_p * BC_FARADAY);
+    double dD, D = bc_dfn_diff_s(m, electrode, c_last * icm, &dD);
+    if (d) *d = -base / (D * D) * dD * icm;
+    return base / D;
+}
 
 #endif /* BC_DFN_MODEL_H */

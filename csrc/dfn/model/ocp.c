@@ -42,9 +42,31 @@ double bc_kappa_e(double c, double T)
     return 1e-4 * c * s * s;
 }
 
+/* Derivatives of the material curves of ocp.c (zero where ocp.c clamps). */
+double bc_docp_neg(double x)
+{
+    if (x < 1e-6 || x > 1.0) return 0.0;
+    double sx = sqrt(x);
+    return 0.1387 + 0.0145 / sx + 0.0172 / (x * x) - 0.00285 / (x * x * sx) - 4.212 * exp(0.9 - 15.0 * x)
+           - 0.7984 * 0.4465 * exp(0.4465 * x - 0.4108);
+}
+
+double bc_docp_pos(double y)
+{
+    return -0.020269 - 75.0 * exp(-150.0 * y) - 27.0 * exp(-30.0 * (1.0 - y));
+}
+
+double bc_dkappa_e(double c, double T)
+{
+    double s = (-10.5 + 0.668e-3 * c + 0.494e-6 * c * c) + (0.074 - 1.78e-5 * c - 8.86e-10 * c * c) * T
+               + (-6.96e-5 + 2.8e-8 * c) * T * T;
+    double ds = (0.668e-3 + 0.988e-6 * c) + (-1.78e-5 - 1.772e-9 * c) * T + 2.8e-8 * T * T;
+    return 1e-4 * (s * s + 2.0 * c * s * ds);
+}
+
 double bc_dfn_ocv(const bc_dfn_model *m, double soc)
 {
     const double tn = m->p.theta_n0 + soc * (m->p.theta_n100 - m->p.theta_n0);
     const double tp = m->p.theta_p0 + soc * (m->p.theta_p100 - m->p.theta_p0);
-    return bc_ocp_pos(tp) - bc_ocp_neg(tn);
+    return bc_dfn_ocp(m, 1, tp, NULL) - bc_dfn_ocp(m, 0, tn, NULL);
 }

@@ -60,6 +60,7 @@
  * Layout: see dfn/model/model.h (node-major, x from 0 to L, I last).
  */
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "core/compiler.h"
@@ -72,6 +73,10 @@ static const char *const bc_dfn_names[] = { BC_DFN_PARAMS(BC_DFN_NAME) };
 #define BC_DFN_MODE_NAME(id, name) name,
 const char *const bc_dfn_mode_names[BC_DFN_NMODE] = { BC_DFN_MODES(BC_DFN_MODE_NAME) };
 #undef BC_DFN_MODE_NAME
+
+#define BC_DFN_CURVE_NAME(id, name) name,
+const char *const bc_dfn_curve_names[BC_DFN_NCURVE] = { BC_DFN_CURVES(BC_DFN_CURVE_NAME) };
+#undef BC_DFN_CURVE_NAME
 
 int bc_dfn_param_count(void) { return (int)(sizeof bc_dfn_names / sizeof bc_dfn_names[0]); }
 
@@ -117,7 +122,48 @@ static inline double sigma_eff(const bc_dfn_model *m, int r)
 int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, int np, int nr_n, int nr_p,
                       bc_err *err)
 {
-    memset(m, 0, sizeof *m);
+    return bc_dfn_model_init_curves(m, p, NULL, 0, nn, ns, np, nr_n, nr_p, err);
+}
+
+/* Read the curve tail (model.h) into m->cv. */
+static int read_curves(bc_dfn_model *m, const double *tail, int64_t len, bc_err *err)
+{
+    int64_t at = 0;
+    for (int s = 0; s < BC_DFN_NCURVE; ++s) {
+        const char *name = bc_dfn_curve_names[s];
+        if (tail == NULL || len == 0) break;
+        if (at + 3 > len) return bc_fail(err, BC_EVALUE, "params: the curve data ends before %s's header", name);
+        double nd = tail[at], kd = tail[at + 1], scale = tail[at + 2];
+        if (!(nd >= 0.0 && nd <= BC_CURVE_MAXN && nd == (double)(int)nd))
+            return bc_fail(err, BC_EVALUE, "%s: the point count must be 0 or 2 .. %d, got %g", name, BC_CURVE_MAXN, nd);
+        int n = (int)nd;
+        at += 3;
+        if (n == 0) continue;
+        int cols = kd == BC_CURVE_HERMITE ? 3 : 2;  /* x, y (and dy/dx) */
+        if (at + cols * (int64_t)n > len)
+            return bc_fail(err, BC_EVALUE, "%s: the curve data ends inside its table (%d points announced)", name, n);
+        if (bc_curve_init(&m->cv[s], (int)kd, n, tail + at, tail + at + n, cols == 3 ? tail + at + 2 * n : NULL, scale,
+                          name, err) != BC_OK)
+            return BC_EVALUE;
+        at += cols * (int64_t)n;
+    }
+    if (tail != NULL && len != 0 && at != len)
+        return bc_fail(err, BC_EVALUE, "params: %lld values after the curves' tables (expected %d slots)",
+                       (long long)(len - at), BC_DFN_NCURVE);
+    for (int s = 0; s < BC_DFN_NCURVE; ++s)  /* positive properties stay positive on their tables */
+        if (s != BC_DFN_CV_OCP_NEG && s != BC_DFN_CV_OCP_POS && m->cv[s].kind != BC_CURVE_NONE)
+            for (int k = 0; k < m->cv[s].n; ++k)
+                if (!(m->cv[s].y[k] > 0.0))
+                    return bc_fail(err, BC_EVALUE, "%s: must be positive at every node (point %d is %g)",
+                                   bc_dfn_curve_names[s], k, m->cv[s].y[k]);
+    return BC_OK;
+}
+
+int bc_dfn_model_init_curves(bc_dfn_model *m, const bc_dfn_params *p, const double *tail, int64_t tail_len, int nn,
+                             int ns, int np, int nr_n, int nr_p, bc_err *err)
+{
+    memset(m, 0, offsetof(bc_dfn_model, cv));
+    for (int s = 0; s < BC_DFN_NCURVE; ++s) m->cv[s].kind = BC_CURVE_NONE, m->cv[s].n = 0;
     if (nn < 1 || ns < 1 || np < 1) return bc_fail(err, BC_EVALUE, "mesh: need at least one cell per region");
     if (nn > BC_DFN_MAXX || ns > BC_DFN_MAXX || np > BC_DFN_MAXX)
         return bc_fail(err, BC_EVALUE, "mesh: at most %d cells per region", BC_DFN_MAXX);
@@ -137,6 +183,10 @@ int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, i
         return bc_fail(err, BC_EVALUE, "params: t_plus must be in [0, 1), got %g", p->t_plus);
     if (!(p->i0s >= 0.0) || !(p->R_SEI >= 0.0) || !isfinite(p->U_sref) || !isfinite(p->brug))
         return bc_fail(err, BC_EVALUE, "params: i0s and R_SEI must be >= 0, U_sref and brug finite");
+    if (read_curves(m, tail, tail_len, err) != BC_OK) return BC_EVALUE;
+    m->tab_de = m->cv[BC_DFN_CV_DIFF_E].kind != BC_CURVE_NONE;
+    m->tab_ds_n = m->cv[BC_DFN_CV_DIFF_NEG].kind != BC_CURVE_NONE;
+    m->tab_ds_p = m->cv[BC_DFN_CV_DIFF_POS].kind != BC_CURVE_NONE;
     m->p = *p;
     m->nn = nn;
     m->ns = ns;
@@ -176,7 +226,7 @@ int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, i
     m->rsei_a = p->R_SEI / p->a_n;
     m->film_a = 1.0 / (p->kappa_P * p->a_n);
     for (int r = 0; r < 3; ++r) {
-        double dx = region_dx(m, r), k0 = bc_kappa_e(p->ce0, p->T) * pow(region_eps2(m, r), p->brug);
+        double dx = region_dx(m, r), k0 = bc_dfn_kappa(m, p->ce0, NULL) * pow(region_eps2(m, r), p->brug);
         m->rs_phi2[r] = dx * dx / k0;
         m->rs_phi1[r] = r == 1 ? 0.0 : dx * dx / sigma_eff(m, r);
         m->epsb[r] = pow(region_eps2(m, r), p->brug);
@@ -217,15 +267,15 @@ static inline bc_dfn_kin kinetics(const bc_dfn_model *m, int electrode, double c
         k.eta_sd = phi1 - phi2 - p->U_sref - drop;
         k.jsd = p->i0s > 0.0 ? -p->i0s * a * exp(-0.5 * m->F_RT * k.eta_sd) : 0.0;
         k.j1 = J - k.jsd;
-        k.csurf = cs_last - k.j1 * m->csg_n;
-        k.eta = phi1 - phi2 - bc_ocp_neg(k.csurf * m->inv_cmax_n) - drop;
+        k.csurf = cs_last - k.j1 * (m->tab_ds_n ? bc_dfn_surf_gain(m, 0, cs_last, NULL) : m->csg_n);
+        k.eta = phi1 - phi2 - bc_dfn_ocp(m, 0, k.csurf * m->inv_cmax_n, NULL) - drop;
     } else {
         a = p->a_p; cmax = p->cmax_p; kr = p->k_p;
         k.eta_sd = 0.0;
         k.jsd = 0.0;
         k.j1 = J;
-        k.csurf = cs_last - k.j1 * m->csg_p;
-        k.eta = phi1 - phi2 - bc_ocp_pos(k.csurf * m->inv_cmax_p);
+        k.csurf = cs_last - k.j1 * (m->tab_ds_p ? bc_dfn_surf_gain(m, 1, cs_last, NULL) : m->csg_p);
+        k.eta = phi1 - phi2 - bc_dfn_ocp(m, 1, k.csurf * m->inv_cmax_p, NULL);
     }
     double prod = ce * k.csurf * (cmax - k.csurf);
     /* 2.17 solved for the overpotential (see the header); a surface beyond empty or full (only a
@@ -249,6 +299,32 @@ BC_INLINE double ydot(const double *y, const double *yp, double c0, const double
     return fromh ? c0 * y[i] + hs[i] : yp[i];
 }
 
+/* One particle's shells with a concentration-dependent diffusivity: face diffusivity the mean of
+ * the two shells' D(c / c_max) (PyBaMM's arithmetic node-to-edge mean), the shells' geometric
+ * factors f / dr as in the constant case. */
+static void shells_variable(const bc_dfn_model *m, int electrode, int nr, const double *c, const double *cp, double c0,
+                            const double *hp, int fromh, double j1, double *rc)
+{
+    const double *fi = electrode == 0 ? m->fin_n : m->fin_p, *fo = electrode == 0 ? m->fout_n : m->fout_p;
+    const double idr = 1.0 / (electrode == 0 ? m->dr_n : m->dr_p), icm = electrode == 0 ? m->inv_cmax_n : m->inv_cmax_p;
+    const double gsurf = electrode == 0 ? m->gsurf_n : m->gsurf_p;
+    double d_here = bc_dfn_diff_s(m, electrode, c[0] * icm, NULL), in = 0.0;
+    for (int i = 0; i < nr; ++i) {
+        double out;
+        if (i + 1 < nr) {  /* q: D_face dc/dr on the face between shells i and i + 1 */
+            double d_next = bc_dfn_diff_s(m, electrode, c[i + 1] * icm, NULL);
+            double q = 0.5 * (d_here + d_next) * (c[i + 1] - c[i]) * idr;
+            out = fo[i] * q;
+            rc[i] = ydot(c, cp, c0, hp, fromh, i) - (out - in);
+            in = fi[i + 1] * q;
+            d_here = d_next;
+        } else {
+            out = -gsurf * j1;
+            rc[i] = ydot(c, cp, c0, hp, fromh, i) - (out - in);
+        }
+    }
+}
+
 BC_INLINE int residual_body(const bc_dfn_model *m, const double *y, const double *yp, double c0, const double *hs,
                             const int fromh, int mode, double value, double *res)
 {
@@ -260,8 +336,10 @@ BC_INLINE int residual_body(const bc_dfn_model *m, const double *y, const double
     /* kappa_eff and ln(ce) of the current node, carried to the next face */
     /* half-cell ionic resistance 0.5 dx / kappa_eff and ln(ce) of the current node, carried to the
      * next face (one division per node) */
-    double hk_here = 0.5 * m->dx_n / (bc_kappa_e(y[bc_dfn_i_ce(m, 0)], p->T) * epsb[0]);
+    double hk_here = 0.5 * m->dx_n / (bc_dfn_kappa(m, y[bc_dfn_i_ce(m, 0)], NULL) * epsb[0]);
     double ln_here = log(y[bc_dfn_i_ce(m, 0)]);
+    /* half-cell diffusion resistance of the current node (a concentration-dependent D2 only) */
+    double hd_here = m->tab_de ? 0.5 * m->dx_n / (bc_dfn_diff_e(m, y[bc_dfn_i_ce(m, 0)], NULL) * epsb[0]) : 0.0;
     const double a_t = (1.0 - p->t_plus) / BC_FARADAY, c_film = p->M_P / (p->a_n * p->rho_P * BC_FARADAY);
 
     /* Left-face fluxes carried from one node to the next (zero at x = 0). */
@@ -277,9 +355,16 @@ BC_INLINE int residual_body(const bc_dfn_model *m, const double *y, const double
         if (ix + 1 < nx) {
             int r2 = bc_dfn_region(m, ix + 1);
             double ce2 = y[bc_dfn_i_ce(m, ix + 1)], phi22 = y[bc_dfn_i_phi2(m, ix + 1)];
-            double resist_c = m->hd[r] + m->hd[r2];
+            double resist_c;
+            if (m->tab_de) {
+                double hd_next = 0.5 * region_dx(m, r2) / (bc_dfn_diff_e(m, ce2, NULL) * epsb[r2]);
+                resist_c = hd_here + hd_next;
+                hd_here = hd_next;
+            } else {
+                resist_c = m->hd[r] + m->hd[r2];
+            }
             flux_c_right = (ce2 - ce) / resist_c;
-            double hk_next = 0.5 * region_dx(m, r2) / (bc_kappa_e(ce2, p->T) * epsb[r2]), ln_next = log(ce2);
+            double hk_next = 0.5 * region_dx(m, r2) / (bc_dfn_kappa(m, ce2, NULL) * epsb[r2]), ln_next = log(ce2);
             double resist_e = hk_here + hk_next;
             cur_e_right = (-(phi22 - phi2) + m->gamma_D * (ln_next - ln_here)) / resist_e;
             hk_here = hk_next;
@@ -331,6 +416,10 @@ BC_INLINE int residual_body(const bc_dfn_model *m, const double *y, const double
         const double *restrict hp = fromh ? hs + ics : NULL;
         double *restrict rc = res + ics;
         const double j1 = rc[nr - 1];
+        if (nr > 1 && (r == 0 ? m->tab_ds_n : m->tab_ds_p)) {
+            shells_variable(m, r == 0 ? 0 : 1, nr, c, cp, c0, hp, fromh, j1, rc);
+            continue;
+        }
         if (nr == 1) {
             rc[0] = ydot(c, cp, c0, hp, fromh, 0) - (-((r == 0) ? m->gsurf_n : m->gsurf_p) * j1);
             continue;
@@ -513,7 +602,7 @@ void bc_dfn_rest_state(const bc_dfn_model *m, double soc, const double *delta, d
     const bc_dfn_params *p = &m->p;
     double tn = p->theta_n0 + soc * (p->theta_n100 - p->theta_n0);
     double tp = p->theta_p0 + soc * (p->theta_p100 - p->theta_p0);
-    double un = bc_ocp_neg(tn), up = bc_ocp_pos(tp);
+    double un = bc_dfn_ocp(m, 0, tn, NULL), up = bc_dfn_ocp(m, 1, tp, NULL);
     for (int64_t k = 0; k < m->n; ++k) y[k] = yp[k] = 0.0;
     for (int ix = 0; ix < m->nx; ++ix) {
         int r = bc_dfn_region(m, ix);
