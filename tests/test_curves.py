@@ -241,3 +241,27 @@ def test_tables_that_do_not_fit_the_cell_name_the_slot():
         _core.dfn_model(q, (2, 2, 2, 2, 2), (2.0, 3.6))
     with pytest.raises(ValueError, match="values after the curves"):
         _core.dfn_model(np.concatenate([p, [1.0]]), (2, 2, 2, 2, 2), (2.0, 3.6))
+
+
+@pytest.mark.parametrize("mesh", [(1, 1, 1, 1, 1), (4, 3, 5, 6, 7)])
+def test_c_residual_on_tables_and_arrhenius_matches_the_numpy_twin(mesh):
+    from battctl.slow.dfn import residual as residual_numpy
+
+    cell = _variable_cell().replace(
+        reference_temperature_K=298.2, temperature_K=310.0, activation_energy_rate_neg_J_mol=35000.0,
+        activation_energy_rate_pos_J_mol=17800.0, activation_energy_diffusivity_neg_J_mol=30000.0,
+        activation_energy_diffusivity_pos_J_mol=10000.0, activation_energy_diffusivity_e_J_mol=15000.0,
+        activation_energy_conductivity_e_J_mol=12000.0)
+    model = DFN(cell, sei=SEI_RAMADASS2004, n_neg=mesh[0], n_sep=mesh[1], n_pos=mesh[2], n_r_neg=mesh[3],
+                n_r_pos=mesh[4])
+    _, _, _, _, scales = _core.dfn_layout(model._model)
+    rng = np.random.default_rng(4)
+    for trial in range(3):
+        y = model.rest_state(rng.uniform(0.2, 0.8), 1e-9) + 1e-3 * scales * rng.standard_normal(model.n_states)
+        y[model.layout.ce] *= 1.0 + 0.3 * rng.uniform(-1, 1, model.layout.ce.size)
+        yp = rng.standard_normal(model.n_states) * scales
+        for mode, value in ((0, 3.0), (1, 3.3), (2, -8.0)):
+            rc = _core.dfn_residual(model._model, y, yp, mode, value)
+            rn = residual_numpy(cell, SEI_RAMADASS2004, mesh, y, yp, mode, value)
+            big = np.abs(rn) > 1e-12 * np.abs(rn).max()
+            assert np.all(np.abs(rc - rn)[big] <= 1e-9 * np.abs(rn)[big] + 1e-9), (mode, trial)

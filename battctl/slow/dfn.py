@@ -1,7 +1,9 @@
 """NumPy reference of the DFN residual (``csrc/dfn/model/residual.c``), written from the equations.
 
 Same discretisation, independent code: vectorised over the x mesh, no shared helpers with C except
-the parameter values.  Used by the tests to check the C residual to round-off on random states.
+the parameter values.  Used by the tests to check the C residual to round-off on random states.  Tabulated material curves
+are evaluated by :class:`battctl.params.curves.Curve` (NumPy, its own code), the Arrhenius factors by
+:meth:`CellParameters.arrhenius_factor`.
 """
 from __future__ import annotations
 
@@ -23,6 +25,21 @@ def residual(cell: CellParameters, sei: SEIParameters, mesh: tuple[int, int, int
     c = cell
     b = c.bruggeman
     T = c.temperature_K
+    arr = c.arrhenius_factor
+
+    def kappa(x):
+        return kappa_e(x, T) if c.conductivity_e is None else arr("conductivity_e") * c.conductivity_e(x)
+
+    def d_e(x):
+        if c.diffusivity_e is None:
+            return arr("diffusivity_e_m2_s") * c.diffusivity_e_m2_s * np.ones_like(x)
+        return arr("diffusivity_e_m2_s") * c.diffusivity_e(x)
+
+    def d_s(which, sto):
+        curve = c.diffusivity_neg if which == "n" else c.diffusivity_pos
+        name = "diffusivity_neg_m2_s" if which == "n" else "diffusivity_pos_m2_s"
+        base = getattr(c, name) * np.ones_like(sto) if curve is None else curve(sto)
+        return arr(name) * base
     f_rt = F / (R_GAS * T)
     gamma = 2.0 * (1.0 - c.transference_number) / f_rt
     res = np.zeros(lay.n)
@@ -38,26 +55,26 @@ def residual(cell: CellParameters, sei: SEIParameters, mesh: tuple[int, int, int
     J[nn + ns:] = y[lay.J("p")]
 
     # electrolyte: face fluxes with harmonic half-cell conductances
-    deff = c.diffusivity_e_m2_s * eps2 ** b
-    keff = kappa_e(ce, T) * eps2 ** b
+    deff = d_e(ce) * eps2 ** b
+    keff = kappa(ce) * eps2 ** b
     rc = 0.5 * dx[:-1] / deff[:-1] + 0.5 * dx[1:] / deff[1:]
     re = 0.5 * dx[:-1] / keff[:-1] + 0.5 * dx[1:] / keff[1:]
     flux_c = np.concatenate([[0.0], np.diff(ce) / rc, [0.0]])
     cur_e = np.concatenate([[0.0], (-np.diff(phi2) + gamma * np.diff(np.log(ce))) / re, [0.0]])
     res[lay.ce] = eps2 * yp[lay.ce] - np.diff(flux_c) / dx - (1.0 - c.transference_number) * J / F
     # current balances are written in volts (row scale dx^2 / kappa_eff(ce0)), as in C
-    k0 = kappa_e(c.conc_e_init_mol_m3, T) * eps2 ** b
+    k0 = kappa(np.float64(c.conc_e_init_mol_m3)) * eps2 ** b
     res[lay.phi2] = (np.diff(cur_e) / dx - J) * dx ** 2 / k0
 
     for which in ("n", "p"):
         if which == "n":
-            L, nr, R, D, a, cmax, k = c.length_neg_m, nrn, c.radius_neg_m, c.diffusivity_neg_m2_s, \
-                c.surface_area_neg_1_m, c.conc_max_neg_mol_m3, c.rate_constant_neg
+            L, nr, R, a, cmax, k = c.length_neg_m, nrn, c.radius_neg_m, \
+                c.surface_area_neg_1_m, c.conc_max_neg_mol_m3, c.rate_constant_neg * arr("rate_constant_neg")
             sig = c.conductivity_neg_S_m * c.solid_fraction_neg ** b
             nodes = slice(0, nn)
         else:
-            L, nr, R, D, a, cmax, k = c.length_pos_m, nrp, c.radius_pos_m, c.diffusivity_pos_m2_s, \
-                c.surface_area_pos_1_m, c.conc_max_pos_mol_m3, c.rate_constant_pos
+            L, nr, R, a, cmax, k = c.length_pos_m, nrp, c.radius_pos_m, \
+                c.surface_area_pos_1_m, c.conc_max_pos_mol_m3, c.rate_constant_pos * arr("rate_constant_pos")
             sig = c.conductivity_pos_S_m * c.solid_fraction_pos ** b
             nodes = slice(nn + ns, lay.nx)
         nloc = nn if which == "n" else np_
@@ -88,8 +105,11 @@ def residual(cell: CellParameters, sei: SEIParameters, mesh: tuple[int, int, int
         # the particle balance uses the geometric 3 eps1 / R (see residual.c); kinetics use a_j
         eps1 = c.solid_fraction_neg if which == "n" else c.solid_fraction_pos
         a_geo = 3.0 * eps1 / R
-        csurf = cs[:, -1] - j1 * dr / (2.0 * a_geo * F * D)
-        ocp = ocp_neg(csurf / cmax) if which == "n" else ocp_pos(csurf / cmax)
+        Ds = d_s(which, cs / cmax)   # at the shells; faces take the mean of their two shells
+        csurf = cs[:, -1] - j1 * dr / (2.0 * a_geo * F * Ds[:, -1])
+        curve = c.ocp_neg if which == "n" else c.ocp_pos
+        ocp = curve(csurf / cmax) if curve is not None else (ocp_neg(csurf / cmax) if which == "n"
+                                                               else ocp_pos(csurf / cmax))
         eta = phi1 - phi2[nodes] - ocp - drop
         prod = ce[nodes] * csurf * (cmax - csurf)
         # 2.17 solved for the overpotential [V] (the row form of residual.c); NaN where the surface
@@ -101,7 +121,7 @@ def residual(cell: CellParameters, sei: SEIParameters, mesh: tuple[int, int, int
         rf = np.arange(nr + 1) * dr
         vol = (rf[1:] ** 3 - rf[:-1] ** 3) / 3.0
         face_flux = np.zeros((nloc, nr + 1))  # r^2 D dc/dr at the faces (inward positive sign convention)
-        face_flux[:, 1:nr] = rf[1:nr] ** 2 * D * np.diff(cs, axis=1) / dr
+        face_flux[:, 1:nr] = rf[1:nr] ** 2 * 0.5 * (Ds[:, 1:] + Ds[:, :-1]) * np.diff(cs, axis=1) / dr
         face_flux[:, nr] = -R ** 2 * j1 / (a_geo * F)
         res[lay.cs(which)] = yp[lay.cs(which)] - np.diff(face_flux, axis=1) / vol
         if which == "n":
