@@ -37,6 +37,7 @@ CORE_PARAMS = {
     "dfn_jacobian": "model, y, yp, cj, mode, value, floor, analytic",
     "dfn_mass": "model",
     "dfn_rest_state": "model, soc, delta",
+    "dfn_curve": "model, slot, x",
     "dfn_new": "model, rtol, atol, linear_solver, jacobian, integrator, fallback, max_steps",
     "dfn_rest": "sim, t_s, soc, delta",
     "dfn_run": "sim, seg_t, seg_mode, seg_val, t_out, limits, want_y",
@@ -247,6 +248,13 @@ def warm_up() -> dict:
         _core.dfn_residual(d._model, y, np.zeros_like(y), 0, 1.0)
         _core.dfn_jacobian(d._model, y, np.zeros_like(y), 1.0, 0, 1.0, np.full_like(y, 1e-8))
         _core.dfn_mass(d._model)
+        from battctl.params import A123_MOURA2011
+        from battctl.params.curves import Curve
+        xs = np.linspace(0.0, 1.0, 9)
+        dt = DFN(A123_MOURA2011.replace(ocp_pos=Curve(xs, 3.45 - 0.1 * xs, name="ocp_pos"),
+                                        diffusivity_e=Curve([1.0, 3000.0], [7e-10, 3e-10], name="diffusivity_e")),
+                 options=DFNOptions(mesh=Mesh(3, 2, 3, 3, 3)))
+        _core.dfn_curve(dt._model, 1, np.linspace(0.0, 1.0, 5))
         pp = ParallelCells(DFN(options=DFNOptions(mesh=Mesh(4, 3, 4, 4, 4), integrator="ida")), n_cells=2)
         pp.rest_at([0.4, 0.6])
         pp.run(pack_current_A=-2.3, configs=[3, 1], dt_s=5.0)

@@ -51,10 +51,11 @@ static PyObject *py_model(PyObject *module, PyObject *args)
     }
     int nn, ns, np, nrn, nrp;
     const npy_intp npar = bc_dfn_param_count();
-    if (par.a != NULL && PyArray_SIZE(par.a) < npar) {
+    const npy_intp ngot = PyArray_SIZE(par.a);
+    if (ngot < npar) {
         bc_arr_release(&par);
         return bc_errorf(PyExc_ValueError, "params: expected at least %d values (battctl.params.pack), got %lld",
-                         (int)npar, (long long)PyArray_SIZE(par.a));
+                         (int)npar, (long long)ngot);
     }
     for (npy_intp k = 0; k < npar; ++k)  /* the scalars (the curve tail is checked slot by slot in C) */
         if (!isfinite(bc_arr_f64(&par)[k])) {
@@ -79,7 +80,7 @@ static PyObject *py_model(PyObject *module, PyObject *args)
     }
     bc_err err;
     bc_err_clear(&err);
-    int st = bc_dfn_model_init_curves(m, &p, bc_arr_f64(&par) + npar, (int64_t)(PyArray_SIZE(par.a) - npar), nn, ns,
+    int st = bc_dfn_model_init_curves(m, &p, bc_arr_f64(&par) + npar, (int64_t)(ngot - npar), nn, ns,
                                       np, nrn, nrp, &err);
     bc_arr_release(&par);
     if (st != BC_OK) {

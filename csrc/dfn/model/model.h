@@ -206,6 +206,9 @@ double bc_docp_neg(double x);
 double bc_docp_pos(double x);
 double bc_dkappa_e(double c, double T);
 
+/* Read the curve tail of bc_dfn_model_init_curves into m->cv (ocp.c). */
+int bc_dfn_read_curves(bc_dfn_model *m, const double *tail, int64_t len, bc_err *err);
+
 /* The material curves of a model, built-in or tabulated: the value and, with d != NULL, the
  * derivative.  A built-in diffusivity is the (Arrhenius-scaled) constant of the parameters. */
 static inline double bc_dfn_ocp(const bc_dfn_model *m, int electrode, double x, double *d)

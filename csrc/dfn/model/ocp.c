@@ -1,5 +1,6 @@
 /*
- * ocp.c -- the material curves the thesis does not publish (Fig. D.4 is only a picture).
+ * ocp.c -- the material curves: the built-in closed forms the thesis does not publish (Fig. D.4 is
+ * only a picture), their derivatives, and the reading of tabulated curves (curve.h) into a model.
  *
  * Graphite:  U_n(x) = 0.7222 + 0.1387 x + 0.029 x^0.5 - 0.0172/x + 0.0019/x^1.5
  *                     + 0.2808 exp(0.9 - 15 x) - 0.7984 exp(0.4465 x - 0.4108)
@@ -15,6 +16,7 @@
  *                            + (-6.96e-5 + 2.8e-8 c) T^2]^2   [S/m]
  */
 #include <math.h>
+#include <stdint.h>
 
 #include "dfn/model/model.h"
 
@@ -69,4 +71,42 @@ double bc_dfn_ocv(const bc_dfn_model *m, double soc)
     const double tn = m->p.theta_n0 + soc * (m->p.theta_n100 - m->p.theta_n0);
     const double tp = m->p.theta_p0 + soc * (m->p.theta_p100 - m->p.theta_p0);
     return bc_dfn_ocp(m, 1, tp, NULL) - bc_dfn_ocp(m, 0, tn, NULL);
+}
+
+#define BC_DFN_CURVE_NAME(id, name) name,
+const char *const bc_dfn_curve_names[BC_DFN_NCURVE] = { BC_DFN_CURVES(BC_DFN_CURVE_NAME) };
+#undef BC_DFN_CURVE_NAME
+
+/* Read the curve tail (model.h) into m->cv. */
+int bc_dfn_read_curves(bc_dfn_model *m, const double *tail, int64_t len, bc_err *err)
+{
+    int64_t at = 0;
+    for (int s = 0; s < BC_DFN_NCURVE; ++s) {
+        const char *name = bc_dfn_curve_names[s];
+        if (tail == NULL || len == 0) break;
+        if (at + 3 > len) return bc_fail(err, BC_EVALUE, "params: the curve data ends before %s's header", name);
+        double nd = tail[at], kd = tail[at + 1], scale = tail[at + 2];
+        if (!(nd >= 0.0 && nd <= BC_CURVE_MAXN && nd == (double)(int)nd))
+            return bc_fail(err, BC_EVALUE, "%s: the point count must be 0 or 2 .. %d, got %g", name, BC_CURVE_MAXN, nd);
+        int n = (int)nd;
+        at += 3;
+        if (n == 0) continue;
+        int cols = kd == BC_CURVE_HERMITE ? 3 : 2;  /* x, y (and dy/dx) */
+        if (at + cols * (int64_t)n > len)
+            return bc_fail(err, BC_EVALUE, "%s: the curve data ends inside its table (%d points announced)", name, n);
+        if (bc_curve_init(&m->cv[s], (int)kd, n, tail + at, tail + at + n, cols == 3 ? tail + at + 2 * n : NULL, scale,
+                          name, err) != BC_OK)
+            return BC_EVALUE;
+        at += cols * (int64_t)n;
+    }
+    if (tail != NULL && len != 0 && at != len)
+        return bc_fail(err, BC_EVALUE, "params: %lld values after the curves' tables (expected %d slots)",
+                       (long long)(len - at), BC_DFN_NCURVE);
+    for (int s = 0; s < BC_DFN_NCURVE; ++s)  /* positive properties stay positive on their tables */
+        if (s != BC_DFN_CV_OCP_NEG && s != BC_DFN_CV_OCP_POS && m->cv[s].kind != BC_CURVE_NONE)
+            for (int k = 0; k < m->cv[s].n; ++k)
+                if (!(m->cv[s].y[k] > 0.0))
+                    return bc_fail(err, BC_EVALUE, "%s: must be positive at every node (point %d is %g)",
+                                   bc_dfn_curve_names[s], k, m->cv[s].y[k]);
+    return BC_OK;
 }

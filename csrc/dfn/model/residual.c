@@ -74,10 +74,6 @@ static const char *const bc_dfn_names[] = { BC_DFN_PARAMS(BC_DFN_NAME) };
 const char *const bc_dfn_mode_names[BC_DFN_NMODE] = { BC_DFN_MODES(BC_DFN_MODE_NAME) };
 #undef BC_DFN_MODE_NAME
 
-#define BC_DFN_CURVE_NAME(id, name) name,
-const char *const bc_dfn_curve_names[BC_DFN_NCURVE] = { BC_DFN_CURVES(BC_DFN_CURVE_NAME) };
-#undef BC_DFN_CURVE_NAME
-
 int bc_dfn_param_count(void) { return (int)(sizeof bc_dfn_names / sizeof bc_dfn_names[0]); }
 
 const char *bc_dfn_param_name(int k)
@@ -125,40 +121,6 @@ int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, i
     return bc_dfn_model_init_curves(m, p, NULL, 0, nn, ns, np, nr_n, nr_p, err);
 }
 
-/* Read the curve tail (model.h) into m->cv. */
-static int read_curves(bc_dfn_model *m, const double *tail, int64_t len, bc_err *err)
-{
-    int64_t at = 0;
-    for (int s = 0; s < BC_DFN_NCURVE; ++s) {
-        const char *name = bc_dfn_curve_names[s];
-        if (tail == NULL || len == 0) break;
-        if (at + 3 > len) return bc_fail(err, BC_EVALUE, "params: the curve data ends before %s's header", name);
-        double nd = tail[at], kd = tail[at + 1], scale = tail[at + 2];
-        if (!(nd >= 0.0 && nd <= BC_CURVE_MAXN && nd == (double)(int)nd))
-            return bc_fail(err, BC_EVALUE, "%s: the point count must be 0 or 2 .. %d, got %g", name, BC_CURVE_MAXN, nd);
-        int n = (int)nd;
-        at += 3;
-        if (n == 0) continue;
-        int cols = kd == BC_CURVE_HERMITE ? 3 : 2;  /* x, y (and dy/dx) */
-        if (at + cols * (int64_t)n > len)
-            return bc_fail(err, BC_EVALUE, "%s: the curve data ends inside its table (%d points announced)", name, n);
-        if (bc_curve_init(&m->cv[s], (int)kd, n, tail + at, tail + at + n, cols == 3 ? tail + at + 2 * n : NULL, scale,
-                          name, err) != BC_OK)
-            return BC_EVALUE;
-        at += cols * (int64_t)n;
-    }
-    if (tail != NULL && len != 0 && at != len)
-        return bc_fail(err, BC_EVALUE, "params: %lld values after the curves' tables (expected %d slots)",
-                       (long long)(len - at), BC_DFN_NCURVE);
-    for (int s = 0; s < BC_DFN_NCURVE; ++s)  /* positive properties stay positive on their tables */
-        if (s != BC_DFN_CV_OCP_NEG && s != BC_DFN_CV_OCP_POS && m->cv[s].kind != BC_CURVE_NONE)
-            for (int k = 0; k < m->cv[s].n; ++k)
-                if (!(m->cv[s].y[k] > 0.0))
-                    return bc_fail(err, BC_EVALUE, "%s: must be positive at every node (point %d is %g)",
-                                   bc_dfn_curve_names[s], k, m->cv[s].y[k]);
-    return BC_OK;
-}
-
 int bc_dfn_model_init_curves(bc_dfn_model *m, const bc_dfn_params *p, const double *tail, int64_t tail_len, int nn,
                              int ns, int np, int nr_n, int nr_p, bc_err *err)
 {
@@ -183,7 +145,7 @@ int bc_dfn_model_init_curves(bc_dfn_model *m, const bc_dfn_params *p, const doub
         return bc_fail(err, BC_EVALUE, "params: t_plus must be in [0, 1), got %g", p->t_plus);
     if (!(p->i0s >= 0.0) || !(p->R_SEI >= 0.0) || !isfinite(p->U_sref) || !isfinite(p->brug))
         return bc_fail(err, BC_EVALUE, "params: i0s and R_SEI must be >= 0, U_sref and brug finite");
-    if (read_curves(m, tail, tail_len, err) != BC_OK) return BC_EVALUE;
+    if (bc_dfn_read_curves(m, tail, tail_len, err) != BC_OK) return BC_EVALUE;
     m->tab_de = m->cv[BC_DFN_CV_DIFF_E].kind != BC_CURVE_NONE;
     m->tab_ds_n = m->cv[BC_DFN_CV_DIFF_NEG].kind != BC_CURVE_NONE;
     m->tab_ds_p = m->cv[BC_DFN_CV_DIFF_POS].kind != BC_CURVE_NONE;
