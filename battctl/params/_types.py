@@ -152,7 +152,10 @@ class CellParameters(_ShortRepr):
             if f.name in ("transference_number",):
                 if not 0.0 <= v < 1.0:
                     raise ValueError(f"{f.name}: expected a value in [0, 1), got {v}")
-            elif f.name.startswith("theta_") or f.name in ("porosity_neg", "porosity_sep", "porosity_pos",
+            elif f.name == "porosity_sep":   # 1: a separator without solid (PyBaMM's Marquis 2019)
+                if not 0.0 < v <= 1.0:
+                    raise ValueError(f"{f.name}: expected a value in (0, 1], got {v}")
+            elif f.name.startswith("theta_") or f.name in ("porosity_neg", "porosity_pos",
                                                            "solid_fraction_neg", "solid_fraction_pos"):
                 if not 0.0 < v < 1.0:
                     raise ValueError(f"{f.name}: expected a value in (0, 1), got {v}")
