@@ -12,7 +12,15 @@ def pybamm_parameters(cell=None):
     conductivity, exchange currents k (c_e c_s (c_max - c_s))^0.5, Bruggeman 1.452 in both phases,
     stoichiometries at 100 % SOC: an independent implementation of the same cell (PyBaMM forms
     a = 3 eps_s / R, which Table 2.1's a_j match to 5e-5).  Needs PyBaMM.
+
+    A cell with :class:`~battctl.params.curves.Curve` tables exports them as ``pybamm.Interpolant`` of
+    the same method (PyBaMM's "pchip" is SciPy's, the algorithm battctl's C follows; outside the table
+    SciPy continues the end cubic where battctl continues linearly).  Rate constants and transport
+    properties carry their Arrhenius factors about ``reference_temperature_K``; an unknown (None)
+    activation energy exports as temperature-independent, so :func:`~battctl.params.pybamm_import.from_pybamm`
+    reads it back as 0.  The inverse is :func:`~battctl.params.pybamm_import.from_pybamm`.
     """
+    import numpy as np
     import pybamm
 
     from . import A123_MOURA2011
@@ -31,19 +39,45 @@ def pybamm_parameters(cell=None):
             + (-6.96e-5 + 2.8e-8 * ce) * T ** 2
         return 1e-4 * ce * s ** 2
 
-    def j0(k):
+    t_ref = c.reference_temperature_K if c.reference_temperature_K is not None else c.temperature_K
+
+    def arrhenius(field, T):
+        ea = getattr(c, field)   # None (unknown) exports as temperature-independent
+        return 1.0 if not ea else pybamm.exp(ea / pybamm.constants.R * (1.0 / t_ref - 1.0 / T))
+
+    def table(curve, x):
+        return pybamm.Interpolant(np.asarray(curve.x), np.asarray(curve.y), x, name=curve.name,
+                                  interpolator=curve.method)
+
+    if c.ocp_neg is not None:
+        def u_n(x):   # noqa: F811 - a table replaces the closed form
+            return table(c.ocp_neg, x)
+    if c.ocp_pos is not None:
+        def u_p(y):   # noqa: F811
+            return table(c.ocp_pos, y)
+    if c.conductivity_e is not None:
+        def kappa(ce, T):   # noqa: F811
+            return table(c.conductivity_e, ce) * arrhenius("activation_energy_conductivity_e_J_mol", T)
+
+    def prop(curve, scalar, field):
+        def f(x, T):
+            base = table(curve, x) if curve is not None else scalar
+            return base * arrhenius(field, T)
+        return f
+
+    def j0(k, field):
         def f(ce, cs, cmax, T):
-            return k * (ce * cs * (cmax - cs)) ** 0.5
+            return k * (ce * cs * (cmax - cs)) ** 0.5 * arrhenius(field, T)
         return f
 
     b = c.bruggeman
     return pybamm.ParameterValues({
         "Ambient temperature [K]": c.temperature_K, "Initial temperature [K]": c.temperature_K,
-        "Reference temperature [K]": c.temperature_K,
+        "Reference temperature [K]": t_ref,
         "Cation transference number": c.transference_number, "Thermodynamic factor": 1.0,
         "Contact resistance [Ohm]": 0.0, "Current function [A]": 2.3,
         "Electrode height [m]": 1.0, "Electrode width [m]": c.area_m2,
-        "Electrolyte conductivity [S.m-1]": kappa, "Electrolyte diffusivity [m2.s-1]": c.diffusivity_e_m2_s,
+        "Electrolyte conductivity [S.m-1]": kappa, "Electrolyte diffusivity [m2.s-1]": prop(c.diffusivity_e, c.diffusivity_e_m2_s, "activation_energy_diffusivity_e_J_mol"),
         "Initial concentration in electrolyte [mol.m-3]": c.conc_e_init_mol_m3,
         "Initial concentration in negative electrode [mol.m-3]": c.theta_neg_100pct * c.conc_max_neg_mol_m3,
         "Initial concentration in positive electrode [mol.m-3]": c.theta_pos_100pct * c.conc_max_pos_mol_m3,
@@ -67,12 +101,12 @@ def pybamm_parameters(cell=None):
         "Negative electrode conductivity [S.m-1]": c.conductivity_neg_S_m,
         "Positive electrode conductivity [S.m-1]": c.conductivity_pos_S_m,
         "Negative electrode double-layer capacity [F.m-2]": 0.2, "Positive electrode double-layer capacity [F.m-2]": 0.2,
-        "Negative electrode exchange-current density [A.m-2]": j0(c.rate_constant_neg),
-        "Positive electrode exchange-current density [A.m-2]": j0(c.rate_constant_pos),
+        "Negative electrode exchange-current density [A.m-2]": j0(c.rate_constant_neg, "activation_energy_rate_neg_J_mol"),
+        "Positive electrode exchange-current density [A.m-2]": j0(c.rate_constant_pos, "activation_energy_rate_pos_J_mol"),
         "Negative electrode thickness [m]": c.length_neg_m, "Separator thickness [m]": c.length_sep_m,
         "Positive electrode thickness [m]": c.length_pos_m,
-        "Negative particle diffusivity [m2.s-1]": c.diffusivity_neg_m2_s,
-        "Positive particle diffusivity [m2.s-1]": c.diffusivity_pos_m2_s,
+        "Negative particle diffusivity [m2.s-1]": prop(c.diffusivity_neg, c.diffusivity_neg_m2_s, "activation_energy_diffusivity_neg_J_mol"),
+        "Positive particle diffusivity [m2.s-1]": prop(c.diffusivity_pos, c.diffusivity_pos_m2_s, "activation_energy_diffusivity_pos_J_mol"),
         "Negative particle radius [m]": c.radius_neg_m, "Positive particle radius [m]": c.radius_pos_m,
         "Nominal cell capacity [A.h]": c.capacity_nominal_Ah,
         "Number of cells connected in series to make a battery": 1.0,

@@ -12,7 +12,7 @@ What is read, and how
   eps_p L_p c_p0, fixes a line in (x, y); ``theta_*`` are where the open-circuit voltage U_p(y) -
   U_n(x) along that line equals "Open-circuit voltage at 0% SOC [V]" and "... 100% SOC [V]" (the
   cut-offs where those are absent), found by bracketing and Brent's method on PyBaMM's own OCP
-  functions (PyBaMM's electrode-SOH "cyclable lithium capacity" method; the tests hold it to
+  functions, the crossing nearest the initial state where there are several (PyBaMM's electrode-SOH "cyclable lithium capacity" method; the tests hold it to
   ``pybamm.lithium_ion.get_min_max_stoichiometries``).  PyBaMM's OCP asymptotes (a 1 mV barrier at
   stoichiometry 1e-3) are not part of the tables: below 1e-12 V in the four sets' windows.
 - Functions become :class:`~battctl.params.curves.Curve` tables (PCHIP).  OCPs and solid diffusivities
@@ -205,7 +205,7 @@ def _refuse_unsupported(rd: _Reader, bruggeman: Optional[float]) -> None:
 
 # ---- the stoichiometry window ----------------------------------------------------------------------
 def _window(rd: _Reader, u_n: Callable, u_p: Callable, q_n: float, q_p: float, n_li: float,
-            v0: float, v100: float, names: tuple[str, str]) -> tuple[float, float, float, float]:
+            v0: float, v100: float, names: tuple[str, str], x_init: float) -> tuple[float, float, float, float]:
     """(x0, x100, y100, y0) where U_p(y) - U_n(x) = v0 and v100 on the line q_n x + q_p y = n_li."""
     from scipy.optimize import brentq
 
@@ -226,9 +226,10 @@ def _window(rd: _Reader, u_n: Callable, u_p: Callable, q_n: float, q_p: float, n
         g = vs - v
         ok = np.isfinite(g)
         k = np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(g[:-1]) != np.sign(g[1:])))
-        if k.size != 1:
+        if k.size == 0:
             raise PyBaMMImportError(name, f"the open-circuit voltage along the line of constant cyclable lithium "
-                                          f"crosses {v:g} V {k.size} times (need exactly once)")
+                                          f"never reaches {v:g} V")
+        k = k[np.argsort(np.abs(xs[k] - x_init))]   # several (a fit or a table continued far outside): nearest
         out.append(brentq(lambda x: float(ocv(np.array([x]))[0]) - v, xs[k[0]], xs[k[0] + 1],
                           xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200))
     x0, x100 = out
@@ -451,7 +452,7 @@ def from_pybamm(parameter_values, *, name: str = "", temperature_K: Optional[flo
     names = tuple(k if rd.has(k) else c for k, c in (("Open-circuit voltage at 0% SOC [V]", "Lower voltage cut-off [V]"),
                                                       ("Open-circuit voltage at 100% SOC [V]", "Upper voltage cut-off [V]")))
     v0, v100 = s(names[0], "theta_*", "(window ends)"), s(names[1], "theta_*", "(window ends)")
-    x0, x100, y100, y0 = _window(rd, u_n, u_p, q_n, q_p, n_li, v0, v100, names)
+    x0, x100, y100, y0 = _window(rd, u_n, u_p, q_n, q_p, n_li, v0, v100, names, cn0 / f["conc_max_neg_mol_m3"])
     f.update(theta_neg_0pct=x0, theta_neg_100pct=x100, theta_pos_0pct=y0, theta_pos_100pct=y100)
     for Side in ("Negative", "Positive"):
         rd.used[f"{Side} electrode OCP [V]"] = f"ocp_{Side[:3].lower()}"

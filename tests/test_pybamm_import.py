@@ -1,0 +1,122 @@
+"""battctl.params.from_pybamm against PyBaMM's own numbers and functions (Chen2020 and the other sets)."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+pybamm = pytest.importorskip("pybamm")
+
+from battctl.params import A123_MOURA2011  # noqa: E402
+from battctl.params.pybamm_export import pybamm_parameters  # noqa: E402
+from battctl.params.pybamm_import import PyBaMMImportError, _Reader, from_pybamm  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def chen():
+    pv = pybamm.ParameterValues("Chen2020")
+    cell, rep = from_pybamm(pv, report=True)
+    return pv, cell, rep
+
+
+def test_chen2020_scalars_are_pybamms(chen):
+    pv, c, _ = chen
+    assert c.length_neg_m == pv["Negative electrode thickness [m]"]
+    assert c.conc_max_pos_mol_m3 == pv["Maximum concentration in positive electrode [mol.m-3]"]
+    assert c.area_m2 == pytest.approx(0.065 * 1.58, rel=1e-15)
+    assert c.surface_area_neg_1_m == pytest.approx(3 * 0.75 / 5.86e-6, rel=1e-15)
+    assert c.transference_number == 0.2594 and c.bruggeman == 1.5
+    # electrode-phase Bruggeman 0 folded into sigma: battctl's sigma eps^1.5 equals PyBaMM's sigma eps^0
+    assert c.conductivity_pos_S_m * c.solid_fraction_pos ** 1.5 == pytest.approx(0.18, rel=1e-14)
+    assert c.reference_temperature_K == 298.15 == c.temperature_K
+
+
+def test_chen2020_window_matches_pybamm_esoh(chen):
+    pv, c, _ = chen
+    x0, x100, y100, y0 = pybamm.lithium_ion.get_min_max_stoichiometries(pv)
+    got = (c.theta_neg_0pct, c.theta_neg_100pct, c.theta_pos_100pct, c.theta_pos_0pct)
+    np.testing.assert_allclose(got, (x0, x100, y100, y0), rtol=1e-5)
+
+
+def test_chen2020_activation_energies_are_the_published(chen):
+    _, c, _ = chen   # PyBaMM's Chen2020.py: E_r = 35000 (graphite), 17800 (NMC); Nyman 2008: none
+    assert c.activation_energy_rate_neg_J_mol == pytest.approx(35000.0, rel=1e-9)
+    assert c.activation_energy_rate_pos_J_mol == pytest.approx(17800.0, rel=1e-9)
+    assert c.activation_energy_conductivity_e_J_mol == 0.0
+    assert c.rate_constant_neg == pytest.approx(6.48e-7, rel=1e-12)
+    assert c.rate_constant_pos == pytest.approx(3.42e-6, rel=1e-12)
+
+
+def test_chen2020_tables_match_pybamm_off_node(chen):
+    pv, c, _ = chen
+    rd, rng = _Reader(pv), np.random.default_rng(1)
+    for slot, name, args, tol, rel in (("ocp_neg", "Negative electrode OCP [V]", (), 1e-6, False),
+                                       ("ocp_pos", "Positive electrode OCP [V]", (), 1e-6, False),
+                                       ("conductivity_e", "Electrolyte conductivity [S.m-1]", (298.15,), 1e-6, True),
+                                       ("diffusivity_e", "Electrolyte diffusivity [m2.s-1]", (298.15,), 1e-6, True)):
+        cv = getattr(c, slot)
+        xq = rng.uniform(*cv.domain, 3000)
+        ref = rd.function(name, xq, *args)
+        err = np.abs(cv(xq) - ref) / (np.abs(ref) if rel else 1.0)
+        assert err.max() < tol, (slot, err.max())
+
+
+def test_the_four_sets_import_or_refuse_as_documented():
+    for s in ("Marquis2019", "Prada2013"):
+        c = from_pybamm(pybamm.ParameterValues(s))
+        assert s in c.source
+    m = from_pybamm(pybamm.ParameterValues("Marquis2019"))
+    assert m.activation_energy_diffusivity_neg_J_mol == pytest.approx(42770.0, rel=1e-9)   # Dualfoil 1998
+    with pytest.raises(PyBaMMImportError, match="Separator Bruggeman coefficient"):
+        from_pybamm(pybamm.ParameterValues("Ecker2015"))
+    e, rep = from_pybamm(pybamm.ParameterValues("Ecker2015"), bruggeman=1.5, report=True)
+    assert e.activation_energy_conductivity_e_J_mol is None     # exp(-E/RT)/T is not Arrhenius
+    assert e.reference_temperature_K == e.temperature_K == 298.15
+    assert e.activation_energy_rate_neg_J_mol == pytest.approx(53400.0, rel=1e-9)
+    assert any("Bruggeman" in k for k, _ in rep.approximated)
+    with pytest.raises(ValueError, match="activation_energy_conductivity_e_J_mol"):
+        e.replace(temperature_K=310.0)
+
+
+def test_unsupported_and_missing_entries_are_named():
+    pv = pybamm.ParameterValues("Chen2020")
+    pv.update({"Negative electrode exchange-current density [A.m-2]":
+               lambda ce, cs, cmax, T: 6.48e-7 * ce ** 0.3 * cs ** 0.5 * (cmax - cs) ** 0.5})
+    with pytest.raises(PyBaMMImportError, match="Negative electrode exchange-current density"):
+        from_pybamm(pv)
+    pv = pybamm.ParameterValues("Chen2020")
+    pv.update({"Contact resistance [Ohm]": 0.01})
+    with pytest.raises(PyBaMMImportError, match="Contact resistance"):
+        from_pybamm(pv)
+    d = dict(pybamm.ParameterValues("Chen2020").items())
+    del d["Separator porosity"]
+    with pytest.raises(PyBaMMImportError, match="Separator porosity"):
+        from_pybamm(pybamm.ParameterValues(d))
+
+
+def test_a123_round_trip():
+    c = from_pybamm(pybamm_parameters(A123_MOURA2011))
+    a = A123_MOURA2011
+    for f in dataclasses.fields(a):
+        v, w = getattr(a, f.name), getattr(c, f.name)
+        if f.name.startswith("surface_area"):       # Table 2.1's a_j vs 3 eps/R: 5e-5 apart (exporter doc)
+            assert w == pytest.approx(3 * getattr(a, "solid_fraction_" + f.name.split("_")[2]) /
+                                      getattr(a, "radius_" + f.name.split("_")[2] + "_m"), rel=1e-14)
+        elif f.name.startswith("theta_"):            # Table values rounded to 1e-8: the root moves by that
+            assert w == pytest.approx(v, rel=1e-6)
+        elif isinstance(v, float) and f.name != "reference_temperature_K":
+            assert w == pytest.approx(v, rel=1e-12), f.name
+    from battctl.cell.ocp import ocp_neg, ocp_pos  # the closed forms the C core evaluates
+    np.testing.assert_allclose(c.ocp_neg.y, ocp_neg(c.ocp_neg.x), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(c.ocp_pos.y, ocp_pos(c.ocp_pos.x), rtol=0, atol=1e-13)
+
+
+def test_export_of_tables_reimports_them(chen):
+    _, c, _ = chen
+    back = from_pybamm(pybamm_parameters(c))
+    for slot in ("ocp_neg", "ocp_pos", "conductivity_e", "diffusivity_e"):
+        a, b = getattr(c, slot), getattr(back, slot)
+        xq = np.linspace(*a.domain, 777)[1:-1]
+        scale = 1.0 if slot.startswith("ocp") else np.abs(a(xq))
+        assert np.max(np.abs(a(xq) - b(xq)) / scale) < 1e-6, slot
+    assert back.rate_constant_pos == pytest.approx(c.rate_constant_pos, rel=1e-12)
+    assert back.activation_energy_rate_neg_J_mol == pytest.approx(35000.0, rel=1e-9)
