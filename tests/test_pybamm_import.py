@@ -120,3 +120,23 @@ def test_export_of_tables_reimports_them(chen):
         assert np.max(np.abs(a(xq) - b(xq)) / scale) < 1e-6, slot
     assert back.rate_constant_pos == pytest.approx(c.rate_constant_pos, rel=1e-12)
     assert back.activation_energy_rate_neg_J_mol == pytest.approx(35000.0, rel=1e-9)
+
+
+def test_a123_round_trip_dfn_voltage():
+    """The re-imported A123 (tables for the OCPs and kappa) discharges at 1C like the built-in cell."""
+    from battctl import _core
+    if not hasattr(_core, "DFN_CURVES"):
+        pytest.skip("the C core's tabulated curves ('dfn: tabulated curves') are not in this build")
+    from battctl.cell.dfn import DFN, simulate
+    from battctl.cell.experiment import CC
+    from battctl.params import NO_SEI
+
+    imp = from_pybamm(pybamm_parameters(A123_MOURA2011))
+    # the two documented differences (a = 3 eps/R; thetas re-solved from rounded Table values) set equal,
+    # so that only the tables differ from the closed forms
+    same = {k: getattr(imp, k) for k in ("surface_area_neg_1_m", "surface_area_pos_1_m", "theta_neg_0pct",
+                                         "theta_neg_100pct", "theta_pos_0pct", "theta_pos_100pct")}
+    ref = A123_MOURA2011.replace(**same)
+    runs = [simulate(DFN(c, NO_SEI), CC(2.3, duration_s=3000.0), n_out=61) for c in (ref, imp)]
+    np.testing.assert_allclose(runs[1].time_s, runs[0].time_s, rtol=0, atol=1e-9)
+    assert np.max(np.abs(runs[1].voltage_V - runs[0].voltage_V)) < 1e-6

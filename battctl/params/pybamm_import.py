@@ -62,10 +62,11 @@ Chen2020   all; OCPs, kappa(c_e), D_e(c_e) as tables; Ea of  solid-phase Bruggem
            j0: 35 and 17.8 kJ/mol; D_s constant, Ea 0        (exact); thermal, SEI entries ignored
 Marquis    all; Ea of j0, D_s, D_e, kappa (Arrhenius);       entropic dU/dT: zero at T = T_ref (298.15 K)
 2019       separator porosity 1 (no separator solid)         and then ignored by battctl's OCPs
-Ecker2015  refused by default: electrolyte Bruggeman 1.637 / with ``bruggeman=b``: one b everywhere
-           1.980 / 1.544 (neg / sep / pos) cannot be one b   (approximation, recorded); kappa is not
-                                                             Arrhenius (1/T prefactor): all sampled at
-                                                             298.15 K, Ea_kappa None
+Ecker2015  refused by default: electrolyte Bruggeman         Bruggeman: with ``bruggeman=b`` one b
+           1.637 / 1.980 / 1.544 (neg / sep / pos).          everywhere (approximation, recorded).
+           With ``bruggeman=``: j0 Ea 53.4 / 43.6 kJ/mol,    kappa is not Arrhenius (1/T prefactor):
+           D_s tables Ea 30.3 / 80.6 kJ/mol, D_e (k_B        all sampled at the ambient 298.15 K
+           sigma T / (F q c_e)) Ea 17.1 kJ/mol               (PyBaMM's T_ref 296.15 K), Ea_kappa None
 Prada2013  all; constant D_e and D_s, Ea 0; j0 Ea 35 and     nothing refused
            39.57 kJ/mol
 ========== ================================================= ============================================
@@ -317,7 +318,7 @@ _IGNORED = (
      "thermal: battctl's DFN is isothermal"),
     (("double-layer",), "no double layer in battctl's DFN"),
     (("current collector", "tab "), "current collectors and tabs: not in the 1-D DFN"),
-    (("SEI", "plating", "LAM", "ead lithium", "EC ", "solvent", "interstitial", "Lithium metal"),
+    (("SEI", "plating", "stripping", "LAM", "ead lithium", "EC ", "solvent", "interstitial", "Lithium metal"),
      "side reactions: battctl's SEIParameters, not imported"),
     (("charge transfer coefficient",),
      "PyBaMM's default symmetric Butler-Volmer does not use it; battctl's transfer_coefficient is 0.5"),
@@ -499,6 +500,9 @@ def from_pybamm(parameter_values, *, name: str = "", temperature_K: Optional[flo
         approx.append((nm, f"activation energy unknown ({why}): sampled at the cell temperature {temp:g} K, "
                            f"which becomes reference_temperature_K"))
     f["reference_temperature_K"] = t_eval
+    if t_eval != t_ref:
+        rd.used["Reference temperature [K]"] = (f"not used: {', '.join(why_not)} not Arrhenius, so "
+                                                f"reference_temperature_K is the cell's {temp:g} K")
     ea_field = {"rate_neg": "rate_neg", "rate_pos": "rate_pos", "diffusivity_neg": "diffusivity_neg",
                 "diffusivity_pos": "diffusivity_pos", "diffusivity_e": "diffusivity_e",
                 "conductivity_e": "conductivity_e"}
