@@ -140,3 +140,19 @@ def test_a123_round_trip_dfn_voltage():
     runs = [simulate(DFN(c, NO_SEI), CC(2.3, duration_s=3000.0), n_out=61) for c in (ref, imp)]
     np.testing.assert_allclose(runs[1].time_s, runs[0].time_s, rtol=0, atol=1e-9)
     assert np.max(np.abs(runs[1].voltage_V - runs[0].voltage_V)) < 1e-6
+
+
+
+
+def test_a_warmer_cell_scales_as_pybamm_does():
+    """At 308.15 K the packed rate constant is PyBaMM's j0 at 308.15 K over (c_e c_s (c_max - c_s))^0.5."""
+    from battctl.params import NO_SEI, pack
+    from battctl.params._types import PACK_ORDER
+
+    pv = pybamm.ParameterValues("Marquis2019")
+    c = from_pybamm(pv, temperature_K=308.15)
+    assert c.reference_temperature_K == 298.15
+    k_packed = pack(c, NO_SEI)[[n for n, _, _ in PACK_ORDER].index("k_n")]
+    cmax = c.conc_max_neg_mol_m3
+    j0 = _Reader(pv).function("Negative electrode exchange-current density [A.m-2]", 1000.0, 0.5 * cmax, cmax, 308.15)
+    assert k_packed == pytest.approx(float(j0) / (1000.0 * 0.25 * cmax ** 2) ** 0.5, rel=1e-9)

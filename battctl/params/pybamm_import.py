@@ -22,8 +22,9 @@ What is read, and how
   uniform (looked up by index in C) or clustered towards both ends as (1 - cos(pi t))/2 (steep ends:
   graphite at low stoichiometry, c_e^1.5 and 1/c_e fits at low c_e), the fewest of 257 ... 2049
   points that meets 1e-8 V (OCPs) or 1e-8 relative (properties) at every midpoint, else the best
-  2049-point grid; :class:`ImportReport` records the points and the worst
-  midpoint error (PCHIP's end slopes are the weak spot: about 2e-7 V at Chen 2020's graphite end).  A property constant in its
+  2049-point grid; :class:`ImportReport` records the points and the worst midpoint error.  Against
+  PyBaMM's functions at 3000 random points (Chen2020): 6e-8 V (graphite), 3e-8 V (NMC), 3e-7 and
+  4e-7 relative (kappa, D_e; their c_e^1.5 and low-c_e curvature).  A property constant in its
   variable (to 1e-12) stays a scalar.
 - Temperature: each rate constant and transport property is evaluated at PyBaMM's "Reference
   temperature [K]" and at T_ref +- 15 K.  If the ratio f(T)/f(T_ref) is the same at every
@@ -179,7 +180,7 @@ class _Reader:
         return (out * np.ones(int(np.prod(shape)))).reshape(shape)
 
 
-def _refuse_unsupported(rd: _Reader, bruggeman: Optional[float]) -> None:
+def _refuse_unsupported(rd: _Reader) -> None:
     keys = list(rd.pv.keys())
     for k in keys:
         if k.startswith(("Primary: ", "Secondary: ")):
@@ -370,7 +371,10 @@ def from_pybamm(parameter_values, *, name: str = "", temperature_K: Optional[flo
     if not isinstance(parameter_values, pybamm.ParameterValues):
         raise TypeError(f"parameter_values: expected pybamm.ParameterValues, got {type(parameter_values).__name__}")
     rd = _Reader(parameter_values)
-    _refuse_unsupported(rd, bruggeman)
+    _refuse_unsupported(rd)
+    if bruggeman is not None and not (isinstance(bruggeman, (int, float)) and math.isfinite(bruggeman)
+                                      and bruggeman >= 0):
+        raise ValueError(f"bruggeman: expected a finite exponent >= 0 or None, got {bruggeman!r}")
     s = rd.scalar
     f: dict = {}
     approx: list = []
