@@ -34,7 +34,7 @@ def test_chen2020_window_matches_pybamm_esoh(chen):
     pv, c, _ = chen
     x0, x100, y100, y0 = pybamm.lithium_ion.get_min_max_stoichiometries(pv)
     got = (c.theta_neg_0pct, c.theta_neg_100pct, c.theta_pos_100pct, c.theta_pos_0pct)
-    np.testing.assert_allclose(got, (x0, x100, y100, y0), rtol=1e-5)
+    np.testing.assert_allclose(got, (x0, x100, y100, y0), rtol=1e-9)   # measured 5e-15
 
 
 def test_chen2020_activation_energies_are_the_published(chen):

@@ -17,8 +17,8 @@ def pybamm_parameters(cell=None):
     the same method (PyBaMM's "pchip" is SciPy's, the algorithm battctl's C follows; outside the table
     SciPy continues the end cubic where battctl continues linearly).  Rate constants and transport
     properties carry their Arrhenius factors about ``reference_temperature_K``; an unknown (None)
-    activation energy exports as temperature-independent, so :func:`~battctl.params.pybamm_import.from_pybamm`
-    reads it back as 0.  The inverse is :func:`~battctl.params.pybamm_import.from_pybamm`.
+    activation energy exports as temperature-independent, so the inverse,
+    :func:`~battctl.params.pybamm_import.from_pybamm`, reads it back as 0.
     """
     import numpy as np
     import pybamm
@@ -77,7 +77,9 @@ def pybamm_parameters(cell=None):
         "Cation transference number": c.transference_number, "Thermodynamic factor": 1.0,
         "Contact resistance [Ohm]": 0.0, "Current function [A]": 2.3,
         "Electrode height [m]": 1.0, "Electrode width [m]": c.area_m2,
-        "Electrolyte conductivity [S.m-1]": kappa, "Electrolyte diffusivity [m2.s-1]": prop(c.diffusivity_e, c.diffusivity_e_m2_s, "activation_energy_diffusivity_e_J_mol"),
+        "Electrolyte conductivity [S.m-1]": kappa,
+        "Electrolyte diffusivity [m2.s-1]": prop(c.diffusivity_e, c.diffusivity_e_m2_s,
+                                                 "activation_energy_diffusivity_e_J_mol"),
         "Initial concentration in electrolyte [mol.m-3]": c.conc_e_init_mol_m3,
         "Initial concentration in negative electrode [mol.m-3]": c.theta_neg_100pct * c.conc_max_neg_mol_m3,
         "Initial concentration in positive electrode [mol.m-3]": c.theta_pos_100pct * c.conc_max_pos_mol_m3,
@@ -101,12 +103,16 @@ def pybamm_parameters(cell=None):
         "Negative electrode conductivity [S.m-1]": c.conductivity_neg_S_m,
         "Positive electrode conductivity [S.m-1]": c.conductivity_pos_S_m,
         "Negative electrode double-layer capacity [F.m-2]": 0.2, "Positive electrode double-layer capacity [F.m-2]": 0.2,
-        "Negative electrode exchange-current density [A.m-2]": j0(c.rate_constant_neg, "activation_energy_rate_neg_J_mol"),
-        "Positive electrode exchange-current density [A.m-2]": j0(c.rate_constant_pos, "activation_energy_rate_pos_J_mol"),
+        "Negative electrode exchange-current density [A.m-2]":
+            j0(c.rate_constant_neg, "activation_energy_rate_neg_J_mol"),
+        "Positive electrode exchange-current density [A.m-2]":
+            j0(c.rate_constant_pos, "activation_energy_rate_pos_J_mol"),
         "Negative electrode thickness [m]": c.length_neg_m, "Separator thickness [m]": c.length_sep_m,
         "Positive electrode thickness [m]": c.length_pos_m,
-        "Negative particle diffusivity [m2.s-1]": prop(c.diffusivity_neg, c.diffusivity_neg_m2_s, "activation_energy_diffusivity_neg_J_mol"),
-        "Positive particle diffusivity [m2.s-1]": prop(c.diffusivity_pos, c.diffusivity_pos_m2_s, "activation_energy_diffusivity_pos_J_mol"),
+        "Negative particle diffusivity [m2.s-1]":
+            prop(c.diffusivity_neg, c.diffusivity_neg_m2_s, "activation_energy_diffusivity_neg_J_mol"),
+        "Positive particle diffusivity [m2.s-1]":
+            prop(c.diffusivity_pos, c.diffusivity_pos_m2_s, "activation_energy_diffusivity_pos_J_mol"),
         "Negative particle radius [m]": c.radius_neg_m, "Positive particle radius [m]": c.radius_pos_m,
         "Nominal cell capacity [A.h]": c.capacity_nominal_Ah,
         "Number of cells connected in series to make a battery": 1.0,
