@@ -12,17 +12,20 @@ What is read, and how
   eps_p L_p c_p0, fixes a line in (x, y); ``theta_*`` are where the open-circuit voltage U_p(y) -
   U_n(x) along that line equals "Open-circuit voltage at 0% SOC [V]" and "... 100% SOC [V]" (the
   cut-offs where those are absent), found by bracketing and Brent's method on PyBaMM's own OCP
-  functions, the crossing nearest the initial state where there are several (PyBaMM's electrode-SOH "cyclable lithium capacity" method; the tests hold it to
-  ``pybamm.lithium_ion.get_min_max_stoichiometries``).  PyBaMM's OCP asymptotes (a 1 mV barrier at
-  stoichiometry 1e-3) are not part of the tables: below 1e-12 V in the four sets' windows.
+  functions, the crossing nearest the initial state where there are several (PyBaMM's
+  electrode-SOH "cyclable lithium capacity" method; the tests hold it to 1e-9 of
+  ``pybamm.lithium_ion.get_min_max_stoichiometries``, measured 5e-15).  PyBaMM's OCP asymptotes (a
+  1 mV barrier at stoichiometry 1e-3) are not part of the tables: below 1e-12 V in the four sets'
+  windows.
 - Functions become :class:`~battctl.params.curves.Curve` tables (PCHIP).  OCPs and solid diffusivities
   over the stoichiometry window extended on each side by min(0.1, half the distance to 0 or 1);
   electrolyte conductivity and diffusivity over [10 mol/m^3, 3 c_e0] (10 mol/m^3 is PyBaMM's own floor
   for both; the upper end is halved towards c_e0 where a fit turns non-positive).  The grid is
   uniform (looked up by index in C) or clustered towards both ends as (1 - cos(pi t))/2 (steep ends:
   graphite at low stoichiometry, c_e^1.5 and 1/c_e fits at low c_e), the fewest of 257 ... 2049
-  points that meets 1e-8 V (OCPs) or 1e-8 relative (properties) at every midpoint, else the best
-  2049-point grid; :class:`ImportReport` records the points and the worst midpoint error.  Against
+  points that meets 1e-8 V (OCPs) or 1e-8 relative (properties) a third and two thirds into
+  every step, else the best
+  2049-point grid; :class:`ImportReport` records the points and the worst check-point error.  Against
   PyBaMM's functions at 3000 random points (Chen2020): 6e-8 V (graphite), 3e-8 V (NMC), 3e-7 and
   4e-7 relative (kappa, D_e; their c_e^1.5 and low-c_e curvature).  A property constant in its
   variable (to 1e-12) stays a scalar.
@@ -86,7 +89,7 @@ from .curves import MAX_POINTS, Curve
 
 _DT_K = 15.0            # the two other temperatures of the Arrhenius check: T_ref +- 15 K
 _ARRHENIUS_RTOL = 1e-9  # ratio independent of concentration, and one E_a for both temperatures
-_OCP_TOL_V = 1e-8       # table vs function at every midpoint
+_OCP_TOL_V = 1e-8       # table vs function at the check points of every step
 _PROP_RTOL = 1e-8
 _CE_FLOOR = 10.0        # mol/m^3: PyBaMM's clamp of c_e in D_e and kappa_e (pybamm.settings.tolerances)
 
@@ -114,7 +117,7 @@ class ImportReport:
     ignored : tuple of (str, str)
         (PyBaMM name, why the isothermal DFN does not need it).
     curves : tuple of (str, str)
-        (battctl curve slot, points, domain and worst midpoint error of its table).
+        (battctl curve slot, points, domain and worst check-point error of its table).
     """
 
     source: str
@@ -265,9 +268,11 @@ def _activation_energy(f: Callable[[float], np.ndarray], t_ref: float) -> tuple[
 # ---- tables ----------------------------------------------------------------------------------------
 def _table(f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, *, abs_tol: float, rel_tol: float,
            name: str, source: str, pyname: str) -> tuple[Curve, str]:
-    """A PCHIP Curve of f on [lo, hi] meeting the tolerance at the midpoints (uniform if possible)."""
+    """A PCHIP Curve of f on [lo, hi] meeting the tolerance at the check points (uniform if possible)."""
     def bad(c: Curve, x: np.ndarray):
-        xm = 0.5 * (x[1:] + x[:-1])
+        # a third and two thirds into each step: a cubic Hermite's error from slope errors e0, e1 is
+        # h (t (1-t)^2 e0 - t^2 (1-t) e1), which cancels at the midpoint when e0 ~ e1 (a smooth error)
+        xm = np.concatenate([x[:-1] + (x[1:] - x[:-1]) / 3.0, x[:-1] + 2.0 * (x[1:] - x[:-1]) / 3.0])
         fm = f(xm)
         err = np.abs(c(xm) - fm)
         return xm, err, err > abs_tol + rel_tol * np.abs(fm)
@@ -296,7 +301,7 @@ def _table(f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, *, abs_t
         if best[0] <= 1.0:
             break
     score, c, kind, emax = best
-    return c, (f"{c.x.size} points {kind} on [{lo:.6g}, {hi:.6g}], worst midpoint error {emax:.2e}"
+    return c, (f"{c.x.size} points {kind} on [{lo:.6g}, {hi:.6g}], worst check-point error {emax:.2e}"
                + ("" if score <= 1.0 else f" (above the {abs_tol:g} + {rel_tol:g} x abs(f) target)"))
 
 
@@ -454,8 +459,9 @@ def from_pybamm(parameter_values, *, name: str = "", temperature_K: Optional[flo
     cn0 = s("Initial concentration in negative electrode [mol.m-3]", "theta_*", "(cyclable lithium)")
     cp0 = s("Initial concentration in positive electrode [mol.m-3]", "theta_*", "(cyclable lithium)")
     n_li = f["solid_fraction_neg"] * f["length_neg_m"] * cn0 + f["solid_fraction_pos"] * f["length_pos_m"] * cp0
-    names = tuple(k if rd.has(k) else c for k, c in (("Open-circuit voltage at 0% SOC [V]", "Lower voltage cut-off [V]"),
-                                                      ("Open-circuit voltage at 100% SOC [V]", "Upper voltage cut-off [V]")))
+    ends = (("Open-circuit voltage at 0% SOC [V]", "Lower voltage cut-off [V]"),
+            ("Open-circuit voltage at 100% SOC [V]", "Upper voltage cut-off [V]"))
+    names = tuple(k if rd.has(k) else cut for k, cut in ends)
     v0, v100 = s(names[0], "theta_*", "(window ends)"), s(names[1], "theta_*", "(window ends)")
     x0, x100, y100, y0 = _window(rd, u_n, u_p, q_n, q_p, n_li, v0, v100, names, cn0 / f["conc_max_neg_mol_m3"])
     f.update(theta_neg_0pct=x0, theta_neg_100pct=x100, theta_pos_0pct=y0, theta_pos_100pct=y100)
@@ -531,9 +537,8 @@ def from_pybamm(parameter_values, *, name: str = "", temperature_K: Optional[flo
         tabinfo.append((slot, info))
         return c
 
-    for side, u in (("neg", u_n), ("pos", u_p)):
-        add(f"ocp_{side}", u, *dom[side], f"{side.capitalize()}ative electrode OCP [V]".replace("Posative", "Positive"),
-            _OCP_TOL_V, 0.0)
+    for side, u, Side in (("neg", u_n, "Negative"), ("pos", u_p, "Positive")):
+        add(f"ocp_{side}", u, *dom[side], f"{Side} electrode OCP [V]", _OCP_TOL_V, 0.0)
     for side in ("neg", "pos"):
         nm, fn, _ = props[f"diffusivity_{side}"]
         lo, hi = dom[side]
