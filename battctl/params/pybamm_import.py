@@ -26,7 +26,7 @@ What is read, and how
   points that meets 1e-8 V (OCPs) or 1e-8 relative (properties) a third and two thirds into
   every step, else the best
   2049-point grid; :class:`ImportReport` records the points and the worst check-point error.  Against
-  PyBaMM's functions at 3000 random points (Chen2020): 6e-8 V (graphite), 3e-8 V (NMC), 3e-7 and
+  PyBaMM's functions at 3000 random points (Chen2020): 8e-9 V (graphite), 3e-9 V (NMC), 3e-7 and
   4e-7 relative (kappa, D_e; their c_e^1.5 and low-c_e curvature).  A property constant in its
   variable (to 1e-12) stays a scalar.
 - Temperature: each rate constant and transport property is evaluated at PyBaMM's "Reference
