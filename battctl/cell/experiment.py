@@ -12,6 +12,7 @@ from typing import Optional, Union
 import numpy as np
 
 from .._validate import as_array, as_float
+from ..params import CellParameters
 
 _NAN = float("nan")
 
@@ -38,6 +39,45 @@ class CC:
         _opt(self.until_voltage_V, "until_voltage_V", lo=0.0)
         _opt(self.until_soc, "until_soc", lo=-0.5, hi=1.5)
         _opt(self.duration_s, "duration_s", lo=0.0)
+
+    @classmethod
+    def from_c_rate(cls, c_rate: float, cell, *, charge: bool = False, until_voltage_V: Optional[float] = None,
+                    until_soc: Optional[float] = None, duration_s: Optional[float] = None) -> "CC":
+        """A constant current of ``c_rate`` times the cell's nominal capacity.
+
+        Parameters
+        ----------
+        c_rate : float
+            Magnitude of the current in C (1C = ``capacity_nominal_Ah`` amperes), >= 0.  The direction
+            is ``charge``'s, not the sign's: a negative C-rate raises ``ValueError``.
+        cell : CellParameters or DFN
+            The cell whose ``capacity_nominal_Ah`` [Ah] defines 1C (a DFN model: its ``cell``).
+        charge : bool
+            Charge (negative current) instead of discharge (positive current, battctl's convention).
+        until_voltage_V, until_soc, duration_s : float, optional
+            As for :class:`CC` (the voltage and SOC limits are lower bounds on discharge, upper on charge).
+
+        Returns
+        -------
+        CC
+            ``CC(current_A=+-c_rate * capacity_nominal_Ah, ...)`` [A].
+        """
+        c = as_float(c_rate, "c_rate", lo=0.0)
+        if not isinstance(charge, bool):
+            raise TypeError(f"charge: expected a bool, got {type(charge).__name__}")
+        cap = nominal_capacity_Ah(cell)
+        return cls(-c * cap if charge else c * cap, until_voltage_V=until_voltage_V, until_soc=until_soc,
+                   duration_s=duration_s)
+
+
+def nominal_capacity_Ah(cell) -> float:
+    """``capacity_nominal_Ah`` [Ah] of a :class:`~battctl.params.CellParameters` or of a DFN model's cell."""
+    inner = getattr(cell, "cell", None)
+    if isinstance(inner, CellParameters):
+        cell = inner
+    if not isinstance(cell, CellParameters):
+        raise TypeError(f"cell: expected CellParameters or a DFN model, got {type(cell).__name__}")
+    return float(cell.capacity_nominal_Ah)
 
 
 @dataclass(frozen=True)
