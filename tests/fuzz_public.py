@@ -2,6 +2,8 @@
 :mod:`fuzz_harness`'s worker replays with hostile keywords (see there for the outcomes that pass)."""
 from __future__ import annotations
 
+import pathlib
+
 import numpy as np
 
 from fuzz_harness import Outcome, _same, hostile
@@ -15,7 +17,7 @@ PUBLIC_LABELS = ("GridInterpolator", "interpn", "DFNOptions", "Mesh", "simulate"
                  "make_cycle", "power_demand_W", "Pack", "pack_for_energy", "CostSpec", "PHEVGrid", "SDPOptions",
                  "simulate_schedule", "soc_grid", "current_curvature", "FilmMap.rate", "FilmMap.rate_nm_h", "build_problem", "evaluate",
                  "Ch4Options", "sweep", "energy_audit", "label_city_mpg", "ornl_maps",
-                 "LossAwareController")
+                 "LossAwareController", "from_bpx", "parse_experiment", "CC.from_c_rate")
 
 
 def public_calls() -> dict:
@@ -28,7 +30,8 @@ def public_calls() -> dict:
     from battctl import cycles as bc
     from battctl import ida_check
     from battctl.aging.film_map import FilmMap
-    from battctl.cell import CC, CP, CV, DFN, Profile, Rest, ocp_neg, ocv, simulate, stoichiometry
+    from battctl.cell import CC, CP, CV, DFN, Profile, Rest, ocp_neg, ocv, parse_experiment, simulate, stoichiometry
+    from battctl.params import from_bpx
     from battctl.dp import SDPOptions
     from battctl.pack import Pack, pack_for_energy
     from battctl.phev import CostSpec, PHEVGrid
@@ -134,7 +137,17 @@ def public_calls() -> dict:
         "label_city_mpg": (label_city_mpg, dict(unadjusted_mpg=71.0, coefficients="2008")),
         "LossAwareController": (LossAwareController, dict(powertrain=pt, n_speeds=60, loss_weight=1.0, soc_cs=0.3)),
         "ornl_maps": (ornl_maps, dict(engine_max_rad_s=5000.0 * np.pi / 30, mg1_max_rad_s=5500.0 * np.pi / 30)),
+        "from_bpx": (from_bpx, dict(path_or_obj=str(_BPX_FILE), temperature_K=298.15, n_points=65,
+                                    table_method="linear", allow_user_defined=False)),
+        "parse_experiment": (parse_experiment, dict(strings=[("Discharge at 1C until 2.5 V", "Rest for 1 hour"),
+                                                             "Hold at 3.6 V until C/50"], cell=model.cell)),
+        "CC.from_c_rate": (CC.from_c_rate, dict(c_rate=1.0, cell=model.cell, charge=False, until_voltage_V=2.5,
+                                                until_soc=0.1, duration_s=60.0)),
     }
+
+
+#: The BPX file ``from_bpx`` is fuzzed with (tests/data/README.md).
+_BPX_FILE = pathlib.Path(__file__).resolve().parent / "data" / "lgm50_chen2020_bpx.json"
 
 
 def _square(a: float) -> dict:

@@ -229,8 +229,12 @@ def test_user_defined_can_be_ignored_with_a_warning(raw, cell):
 
 
 def test_bad_arguments():
-    with pytest.raises(FileNotFoundError, match="path_or_obj"):
+    with pytest.raises(ValueError, match="path_or_obj: no BPX file"):
         from_bpx("/nonexistent/file.json")
+    with pytest.raises(ValueError, match="path_or_obj: not a valid BPX object"):
+        from_bpx({"Header": {"BPX": "1.0.0", "Model": "DFN"}})
+    with pytest.raises(ValueError, match="path_or_obj: not a valid BPX"):
+        from_bpx({"a": 1})
     with pytest.raises(TypeError, match="path_or_obj"):
         from_bpx(3.0)
     with pytest.raises(ValueError, match="n_points"):

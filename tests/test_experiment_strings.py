@@ -12,10 +12,15 @@ import numpy as np
 import pytest
 
 from battctl.cell import CC, CP, CV, DFN, DFNOptions, Mesh, Rest, parse_experiment, simulate
-from battctl.cell.pybamm_experiment import parse_step
 from battctl.params import A123_MOURA2011
 
 CELL = A123_MOURA2011            # 2.3 Ah nominal
+
+
+def parse_step(text, cell):
+    """One sentence as one step."""
+    (step,) = parse_experiment(text, cell)
+    return step
 Q = CELL.capacity_nominal_Ah
 
 FORMS = [

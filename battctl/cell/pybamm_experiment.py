@@ -45,7 +45,7 @@ _STEP_TYPES = (CC, CV, CP, Rest, Profile)
 
 
 def _fail(text: str, why: str) -> ValueError:
-    return ValueError(f"{text!r}: {why}")
+    return ValueError(f"strings: {text!r}: {why}")
 
 
 def _duration_s(text: str, s: str) -> float:
@@ -112,7 +112,7 @@ def _split(text: str) -> tuple[str, Optional[str], Optional[str]]:
     return instr, dur, term
 
 
-def parse_step(text: str, cell) -> Step:
+def _parse_step(text: str, cell) -> Step:
     """One PyBaMM experiment sentence as a battctl step (grammar: the module docstring).
 
     Parameters
@@ -210,7 +210,7 @@ def parse_experiment(strings: Union[str, Sequence], cell) -> list[Step]:
             if isinstance(s, _STEP_TYPES):
                 out.append(s)
             elif isinstance(s, str):
-                out.append(parse_step(s, cell))
+                out.append(_parse_step(s, cell))
             else:
                 raise TypeError(f"strings: expected experiment strings or steps, got {type(s).__name__}")
     if not out:
@@ -218,4 +218,4 @@ def parse_experiment(strings: Union[str, Sequence], cell) -> list[Step]:
     return out
 
 
-__all__ = ["parse_experiment", "parse_step"]
+__all__ = ["parse_experiment"]

@@ -58,6 +58,7 @@ from typing import Any, Callable, Optional, Union
 
 import numpy as np
 
+from .._validate import as_float
 from ._types import CellParameters
 from .curves import MAX_POINTS, METHODS, Curve
 
@@ -76,16 +77,23 @@ def _bpx():
 
 
 def _parse(source, bpx):
+    """(validated bpx.BPX, a label for ``source``); bpx's own errors (pydantic's, JSON's) become ValueError."""
     if isinstance(source, bpx.BPX):
         return source, "BPX object"
     if isinstance(source, dict):
-        return bpx.parse_bpx_obj(source), "BPX dict"
-    if isinstance(source, (str, os.PathLike)):
+        parse, arg, label = bpx.parse_bpx_obj, source, "BPX dict"
+    elif isinstance(source, (str, os.PathLike)):
         path = os.fspath(source)
-        if not os.path.isfile(path):
-            raise FileNotFoundError(f"path_or_obj: no BPX file at {path!r}")
-        return bpx.parse_bpx_file(path), os.path.basename(path)
-    raise TypeError(f"path_or_obj: expected a path, a BPX dict or a bpx.BPX, got {type(source).__name__}")
+        if not isinstance(path, str) or not os.path.isfile(path):
+            raise ValueError(f"path_or_obj: no BPX file at {path!r}")
+        parse, arg, label = bpx.parse_bpx_file, path, os.path.basename(path)
+    else:
+        raise TypeError(f"path_or_obj: expected a path, a BPX dict or a bpx.BPX, got {type(source).__name__}")
+    try:
+        return parse(arg), label
+    except (ValueError, TypeError, KeyError, AttributeError, OSError) as exc:   # pydantic's ValidationError is a ValueError
+        raise ValueError(f"path_or_obj: not a valid BPX {'file' if label != 'BPX dict' else 'object'} "
+                         f"({type(exc).__name__}: {exc})") from None
 
 
 def _sampler(value, field: str, bpx) -> Callable[[np.ndarray], np.ndarray]:
@@ -183,7 +191,7 @@ def _temperatures(bpx_obj, cell, temperature_K: Optional[float]) -> tuple[float,
     t_ref = cell.reference_temperature
     t_ref = None if t_ref is None else _positive(t_ref, "Cell: Reference temperature [K]")
     if temperature_K is not None:
-        return _positive(temperature_K, "temperature_K"), t_ref
+        return as_float(temperature_K, "temperature_K", lo=0.0, lo_open=True), t_ref
     st = bpx_obj.state
     ic = st.initial_conditions if st is not None else None
     te = st.thermal_environment if st is not None else None
@@ -227,14 +235,15 @@ def from_bpx(path_or_obj: Union[str, "os.PathLike[str]", dict, Any], *, temperat
     Raises
     ------
     ValueError
-        A field battctl cannot represent, naming it (see the module docstring).
+        A field battctl cannot represent, naming it (see the module docstring); a file that is missing
+        or that ``bpx`` does not validate (naming ``path_or_obj``).
     ImportError
         Without the ``bpx`` package.
     """
     bpx = _bpx()
     if isinstance(n_points, bool) or not isinstance(n_points, int) or not 2 <= n_points <= MAX_POINTS:
         raise ValueError(f"n_points: expected an integer in [2, {MAX_POINTS}], got {n_points!r}")
-    if table_method not in METHODS:
+    if not isinstance(table_method, str) or table_method not in METHODS:
         raise ValueError(f"table_method: expected one of {METHODS}, got {table_method!r}")
     if not isinstance(allow_user_defined, bool):
         raise TypeError(f"allow_user_defined: expected a bool, got {type(allow_user_defined).__name__}")
