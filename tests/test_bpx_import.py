@@ -251,9 +251,9 @@ def _core_takes_curves() -> bool:
 
 @pytest.mark.skipif(not _core_takes_curves(), reason="the C core of this build has no tabulated curves yet")
 def test_one_c_discharge_delivers_about_the_nominal_capacity(cell):
-    """A 1C (5 A) discharge from 100 % SOC to 2.5 V, no side reaction: Chen et al. (Fig. 20) show the
-    DFN of this parameter set close to the measured discharge at 1C; the window holds 5.09 Ah at
-    equilibrium, and a 1C discharge can only deliver less.  We ask for 4.6 to 5.09 Ah."""
+    """A 1C (5 A) discharge from 100 % SOC to 2.5 V, no side reaction, default mesh: the window holds
+    5.09 Ah at equilibrium and a 1C discharge can only deliver less; the nominal is 5 Ah.  Measured
+    4.935 Ah (98.7 % of nominal) in 3553 s; we ask for 4.6 to 5.09 Ah."""
     from battctl.cell import CC, DFN, simulate
     from battctl.params import NO_SEI
 
@@ -261,3 +261,40 @@ def test_one_c_discharge_delivers_about_the_nominal_capacity(cell):
     assert res.termination == ["voltage_min"]
     q = res.discharged_Ah
     assert 4.6 < q < cell.capacity_window_Ah, q
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not _core_takes_curves(), reason="the C core of this build has no tabulated curves yet")
+def test_one_c_discharge_agrees_with_pybamm_on_the_same_file(cell):
+    """PyBaMM's DFN (IDAKLU, finite volumes as battctl) on PyBaMM's reading of the same BPX file.
+
+    PyBaMM re-derives the initial stoichiometries from the 4.2 V cut-off (the file's window sits at
+    4.193 V); both codes start here from the file's window.  Same mesh; measured: at most 1.9 mV
+    apart on the plateau (15 mV at t = 0, where the two particle-surface extrapolations differ
+    most), 2.5 V reached at 3555.3 s and 3555.8 s (4.9380 and 4.9386 Ah).  About 7 s."""
+    pybamm = pytest.importorskip("pybamm")
+    from battctl.cell import CC, DFN, Mesh, simulate
+    from battctl.params import NO_SEI
+    from battctl.params.pybamm_export import pybamm_fv_discretisation
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pv = pybamm.ParameterValues.create_from_bpx(str(DATA))
+        pv.update({"Initial concentration in negative electrode [mol.m-3]":
+                   cell.theta_neg_100pct * cell.conc_max_neg_mol_m3,
+                   "Initial concentration in positive electrode [mol.m-3]":
+                   cell.theta_pos_100pct * cell.conc_max_pos_mol_m3})
+        model = pybamm.lithium_ion.DFN()
+        mesh = {"x_n": 10, "x_s": 10, "x_p": 10, "r_n": 40, "r_p": 40}
+        sim = pybamm.Simulation(model, parameter_values=pv, var_pts=mesh,
+                                solver=pybamm.IDAKLUSolver(rtol=1e-7, atol=1e-9), **pybamm_fv_discretisation(model))
+        sol = sim.solve([0.0, 4000.0], t_interp=np.linspace(0.0, 4000.0, 401))
+    t_pb, v_pb = np.asarray(sol["Time [s]"].entries), np.asarray(sol["Voltage [V]"].entries)
+    ours = DFN(cell=cell, sei=NO_SEI.replace(resistance_sei_ohm_m2=0.0), rtol=1e-7, atol=1e-9,
+               mesh=Mesh(10, 10, 10, 40, 40))
+    res = simulate(ours, CC.from_c_rate(1.0, cell, until_voltage_V=2.5), soc0=1.0, output_period_s=10.0)
+    assert v_pb[-1] == pytest.approx(2.5, abs=1e-3) and res.termination == ["voltage_min"]
+    assert res.time_s[-1] == pytest.approx(t_pb[-1], rel=2e-3)
+    plateau = (res.time_s > 100.0) & (res.time_s < 3300.0)
+    dv = res.voltage_V[plateau] - np.interp(res.time_s[plateau], t_pb, v_pb)
+    assert np.max(np.abs(dv)) < 3e-3

@@ -60,12 +60,13 @@ import numpy as np
 
 from .._validate import as_float
 from ._types import CellParameters
-from .curves import MAX_POINTS, METHODS, Curve
+from .curves import MAX_POINTS, Curve
 
 F_CONST = 96485.33212
 #: Electrolyte concentration [mol/m^3] assumed when a BPX file's State gives none (PyBaMM's BPX default).
 DEFAULT_CE0_MOL_M3 = 1000.0
 _NP_PREAMBLE = "from numpy import exp, tanh, cosh"
+_TABLE_METHODS = ("linear", "pchip")   # a BPX table has no node derivatives for "hermite"
 
 
 def _bpx():
@@ -243,8 +244,8 @@ def from_bpx(path_or_obj: Union[str, "os.PathLike[str]", dict, Any], *, temperat
     bpx = _bpx()
     if isinstance(n_points, bool) or not isinstance(n_points, int) or not 2 <= n_points <= MAX_POINTS:
         raise ValueError(f"n_points: expected an integer in [2, {MAX_POINTS}], got {n_points!r}")
-    if not isinstance(table_method, str) or table_method not in METHODS:
-        raise ValueError(f"table_method: expected one of {METHODS}, got {table_method!r}")
+    if not isinstance(table_method, str) or table_method not in _TABLE_METHODS:
+        raise ValueError(f"table_method: expected one of {_TABLE_METHODS}, got {table_method!r}")
     if not isinstance(allow_user_defined, bool):
         raise TypeError(f"allow_user_defined: expected a bool, got {type(allow_user_defined).__name__}")
     obj, label = _parse(path_or_obj, bpx)
