@@ -22,7 +22,8 @@ The mapping, field by field (BPX names in quotes; SI units throughout):
   with alpha = 0.5 is the same function when k = F k_BPX / (c_max sqrt(c_e0))
   [A m^-2 (m^3/mol)^1.5]; ``transfer_coefficient`` is 0.5.
 - Stoichiometry window: anode 0 % / 100 % SOC = "Minimum" / "Maximum stoichiometry", cathode the
-  reverse.
+  reverse, exactly.  (PyBaMM's importer instead places 100 % SOC where the OCV meets the upper
+  cut-off: for the shipped LG M50, whose window ends at 4.193 V, its start is about 7 mV higher.)
 - OCPs, diffusivities, conductivity: a number becomes the scalar field (diffusivities) or a flat
   :class:`~battctl.params.curves.Curve` (OCP, electrolyte conductivity -- battctl's ``None`` there
   would mean its own built-in curve); an expression is evaluated with bpx's own
