@@ -298,3 +298,11 @@ def test_one_c_discharge_agrees_with_pybamm_on_the_same_file(cell):
     plateau = (res.time_s > 100.0) & (res.time_s < 3300.0)
     dv = res.voltage_V[plateau] - np.interp(res.time_s[plateau], t_pb, v_pb)
     assert np.max(np.abs(dv)) < 3e-3
+
+
+def test_without_bpx_the_error_says_how_to_install(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "bpx", None)   # "import bpx" now raises ImportError
+    with pytest.raises(ImportError, match=r"pip install 'battctl\[bench\]'"):
+        from_bpx(DATA)

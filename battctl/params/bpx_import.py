@@ -73,7 +73,7 @@ _TABLE_METHODS = ("linear", "pchip")   # a BPX table has no node derivatives for
 def _bpx():
     try:
         import bpx
-    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+    except ImportError as exc:
         raise ImportError("from_bpx needs the 'bpx' package: pip install 'battctl[bench]' (or pip install bpx)") from exc
     return bpx
 
