@@ -306,3 +306,16 @@ def test_without_bpx_the_error_says_how_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "bpx", None)   # "import bpx" now raises ImportError
     with pytest.raises(ImportError, match=r"pip install 'battctl\[bench\]'"):
         from_bpx(DATA)
+
+
+def test_expression_ocp_singular_at_an_end_is_sampled_inside(raw):
+    """An expression OCP with a 1/x term: sampled from 1e-6 inside x = 0, and the pchip curve equals the
+    expression evaluated directly over the window (1025 points: measured 1.2e-8 V, bound 1e-6 V)."""
+    d = copy.deepcopy(raw)
+    expr = "0.2 + 0.002 / x + 0.5 * exp(-30 * x) - 0.1 * tanh(10 * (x - 0.5))"
+    d["Parameterisation"]["Negative electrode"]["OCP [V]"] = expr
+    c = from_bpx(d)
+    assert c.ocp_neg.x[0] == pytest.approx(1e-6) and c.ocp_neg.x[-1] == 1.0
+    x = np.linspace(c.theta_neg_0pct, c.theta_neg_100pct, 301)
+    ref = 0.2 + 0.002 / x + 0.5 * np.exp(-30 * x) - 0.1 * np.tanh(10 * (x - 0.5))
+    assert np.max(np.abs(c.ocp_neg(x) - ref)) < 1e-6

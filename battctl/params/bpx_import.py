@@ -27,7 +27,9 @@ The mapping, field by field (BPX names in quotes; SI units throughout):
 - OCPs, diffusivities, conductivity: a number becomes the scalar field (diffusivities) or a flat
   :class:`~battctl.params.curves.Curve` (OCP, electrolyte conductivity -- battctl's ``None`` there
   would mean its own built-in curve); an expression is evaluated with bpx's own
-  :meth:`bpx.Function.to_python_function` and sampled at ``n_points`` equal steps (pchip); a table
+  :meth:`bpx.Function.to_python_function` and sampled at ``n_points`` equal steps (pchip; an
+  expression singular at an end of its range, such as 1/x at x = 0, is sampled from 1e-6 of the
+  range inside that end); a table
   ``{"x": ..., "y": ...}`` is kept as given with ``table_method`` interpolation ("linear" by default,
   as PyBaMM reads BPX tables).  OCP and solid-diffusivity abscissae are stoichiometry on [0, 1];
   electrolyte properties are sampled on c_e in [0.01, 4] x c_e0.  Where a diffusivity is a curve, the
@@ -134,6 +136,11 @@ def _curve(value, field: str, name: str, lo: float, hi: float, n: int, table_met
         x = np.linspace(lo, hi, n if not isinstance(value, (int, float)) else 2)
         with np.errstate(all="ignore"):
             y = f(x)
+            if not np.all(np.isfinite(y)) and np.all(np.isfinite(y[1:-1])):
+                # singular only at an end (a 1/x term at x = 0): sample just inside it
+                eps = 1e-6 * (hi - lo)
+                x = np.linspace(lo + eps * (not np.isfinite(y[0])), hi - eps * (not np.isfinite(y[-1])), x.size)
+                y = f(x)
         if not np.all(np.isfinite(y)):
             bad = float(x[np.flatnonzero(~np.isfinite(y))[0]])
             raise ValueError(f"{field}: the expression is not finite at x = {bad:g} (sampled on [{lo:g}, {hi:g}])")
