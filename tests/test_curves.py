@@ -237,7 +237,7 @@ def test_tables_that_do_not_fit_the_cell_name_the_slot():
     n0 = len(_core.DFN_PARAMS)
     with pytest.raises(ValueError, match="ocp_neg: the table holds a NaN"):
         q = p.copy()
-        q[n0 + 3 + 1] = np.nan
+        q[n0 + 4 + 1] = np.nan
         _core.dfn_model(q, (2, 2, 2, 2, 2), (2.0, 3.6))
     with pytest.raises(ValueError, match="values after the curves"):
         _core.dfn_model(np.concatenate([p, [1.0]]), (2, 2, 2, 2, 2), (2.0, 3.6))

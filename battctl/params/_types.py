@@ -299,5 +299,5 @@ def pack(cell: CellParameters, sei: SEIParameters) -> np.ndarray:
              "diffusivity_neg": cell.arrhenius_factor("diffusivity_neg_m2_s"),
              "diffusivity_pos": cell.arrhenius_factor("diffusivity_pos_m2_s")}
     tail = [getattr(cell, name).packed(scale.get(name, 1.0)) if getattr(cell, name) is not None
-            else np.zeros(3) for name, _, _ in CURVE_SLOTS]
+            else np.zeros(4) for name, _, _ in CURVE_SLOTS]
     return np.concatenate([head, *tail])

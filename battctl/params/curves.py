@@ -13,7 +13,9 @@ A :class:`Curve` holds strictly increasing abscissae ``x`` and values ``y`` and 
   built-in closed forms are).
 - ``"linear"``: piecewise linear (its derivative jumps at the nodes).
 
-Outside ``[x[0], x[-1]]`` both continue linearly with the end value and end slope (a Newton iterate
+Outside ``[x[0], x[-1]]`` a curve continues linearly with the end value and end slope
+(``extrapolate="linear"``, the default) or holds the end value (``"constant"``: PyBaMM's clamp of the
+electrolyte concentration at 10 mol/m^3 in its conductivity and diffusivity).  A Newton iterate
 may step outside a table; a converged state of a well-posed cell does not, and
 :class:`~battctl.params.CellParameters` checks that its OCP tables cover the stoichiometry window).
 
@@ -80,13 +82,16 @@ class Curve:
         Provenance (a paper, a PyBaMM function, a BPX file).
     dydx : array_like, optional
         Node derivatives (y's unit per x's unit); required by, and only allowed with, ``"hermite"``.
+    extrapolate : {"linear", "constant"}
+        Beyond the table: the end value plus the end slope, or the end value held.
 
     Curves compare and hash by their content, pickle, and feed :func:`battctl.cache.key`.
     """
 
-    __slots__ = ("x", "y", "dydx", "method", "name", "source", "_digest")
+    __slots__ = ("x", "y", "dydx", "method", "name", "source", "extrapolate", "_digest")
 
-    def __init__(self, x, y, method: str = "pchip", name: str = "curve", source: str = "", dydx=None) -> None:
+    def __init__(self, x, y, method: str = "pchip", name: str = "curve", source: str = "", dydx=None,
+                 extrapolate: str = "linear") -> None:
         if not isinstance(name, str) or not name:
             raise TypeError("name: expected a non-empty string")
         if method not in METHODS:
@@ -107,6 +112,8 @@ class Curve:
         if np.any(dx <= 0.0):
             k = int(np.flatnonzero(dx <= 0.0)[0])
             raise ValueError(f"{name}: x must be strictly increasing (x[{k}] = {xa[k]:g}, x[{k + 1}] = {xa[k + 1]:g})")
+        if extrapolate not in ("linear", "constant"):
+            raise ValueError(f"{name}: extrapolate must be 'linear' or 'constant', got {extrapolate!r}")
         if (dydx is None) != (method != "hermite"):
             raise ValueError(f"{name}: dydx is required by method 'hermite' and only allowed with it")
         da = None
@@ -117,9 +124,10 @@ class Curve:
             da.flags.writeable = False
         xa.flags.writeable = False
         ya.flags.writeable = False
-        for k, v in (("x", xa), ("y", ya), ("dydx", da), ("method", method), ("name", name), ("source", str(source))):
+        for k, v in (("x", xa), ("y", ya), ("dydx", da), ("method", method), ("name", name), ("source", str(source)),
+                     ("extrapolate", extrapolate)):
             object.__setattr__(self, k, v)
-        h = hashlib.sha1(method.encode() + b"\0" + xa.tobytes() + ya.tobytes() + (b"" if da is None else da.tobytes()))
+        h = hashlib.sha1(method.encode() + b"\0" + extrapolate.encode() + b"\0" + xa.tobytes() + ya.tobytes() + (b"" if da is None else da.tobytes()))
         object.__setattr__(self, "_digest", h.hexdigest())
 
     def __setattr__(self, key, value):
@@ -128,7 +136,8 @@ class Curve:
     @classmethod
     def from_function(cls, f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, n: int = 1025,
                       method: str = "pchip", name: str = "curve", source: str = "",
-                      dfdx: Optional[Callable[[np.ndarray], np.ndarray]] = None, spacing: str = "uniform") -> "Curve":
+                      dfdx: Optional[Callable[[np.ndarray], np.ndarray]] = None, spacing: str = "uniform",
+                      extrapolate: str = "linear") -> "Curve":
         """Sample ``f`` at ``n`` nodes on ``[lo, hi]``.
 
         Parameters
@@ -147,6 +156,8 @@ class Curve:
             ``"pchip"``, 2 for ``"linear"``: the leading error term of each), the derivative
             estimated by finite differences on a 16-times finer uniform grid -- steep ends, like an
             OCP's, get the nodes.
+        extrapolate : {"linear", "constant"}
+            Beyond the table (see :class:`Curve`).
         """
         if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
             raise ValueError(f"{name}: need finite lo < hi, got [{lo}, {hi}]")
@@ -169,7 +180,7 @@ class Curve:
         d = None if method != "hermite" else np.asarray(dfdx(x), dtype=np.float64) * np.ones_like(x)
         if method == "hermite" and dfdx is None:
             raise ValueError(f"{name}: method 'hermite' needs dfdx")
-        return cls(x, y, method=method, name=name, source=source, dydx=d)
+        return cls(x, y, method=method, name=name, source=source, dydx=d, extrapolate=extrapolate)
 
     # ---- evaluation (the NumPy twin of csrc/dfn/model/curve.c) ---------------------------------
     def slopes(self) -> np.ndarray:
@@ -197,7 +208,8 @@ class Curve:
                    + (-2 * t3 + 3 * t2) * y[k + 1] + (t3 - t2) * h * d[k + 1])
             der = ((6 * t2 - 6 * t) * (y[k] - y[k + 1]) / h + (3 * t2 - 4 * t + 1) * d[k]
                    + (3 * t2 - 2 * t) * d[k + 1])
-            ends = self.slopes()[[0, -1]]
+        ends = self.slopes()[[0, -1]] if self.extrapolate == "linear" else np.zeros(2)
+        if self.method != "linear" or self.extrapolate == "constant":
             lo, hi = xq < x[0], xq > x[-1]
             val = np.where(lo, y[0] + ends[0] * (xq - x[0]), np.where(hi, y[-1] + ends[1] * (xq - x[-1]), val))
             der = np.where(lo, ends[0], np.where(hi, ends[1], der))
@@ -229,20 +241,24 @@ class Curve:
 
     def __reduce__(self):
         d = None if self.dydx is None else np.array(self.dydx)
-        return (Curve, (np.array(self.x), np.array(self.y), self.method, self.name, self.source, d))
+        return (Curve, (np.array(self.x), np.array(self.y), self.method, self.name, self.source, d, self.extrapolate))
 
     def __repr__(self) -> str:
         return (f"Curve({self.name!r}, {self.method}, {self.x.size} points on [{self.x[0]:g}, {self.x[-1]:g}], "
                 f"digest {self._digest[:8]})")
 
     def packed(self, scale: float = 1.0) -> np.ndarray:
-        """The layout the C core reads: [n, method code, scale, x..., y...(, dydx...)]."""
-        head = np.array([self.x.size, METHODS.index(self.method) + 1, scale], dtype=np.float64)
+        """The layout the C core reads: [n, method code, scale, extrapolation (0 linear, 1 constant),
+        x..., y...(, dydx...)]."""
+        head = np.array([self.x.size, METHODS.index(self.method) + 1, scale, float(self.extrapolate == "constant")],
+                        dtype=np.float64)
         return np.concatenate([head, self.x, self.y] + ([] if self.dydx is None else [self.dydx]))
 
     def cache_token(self) -> dict:
         """What :func:`battctl.cache.key` hashes for a curve (method and table)."""
         tok = {"curve": self.method, "x": np.asarray(self.x), "y": np.asarray(self.y)}
+        if self.extrapolate != "linear":
+            tok["extrapolate"] = self.extrapolate
         if self.dydx is not None:
             tok["dydx"] = np.asarray(self.dydx)
         return tok

@@ -18,7 +18,10 @@ What is read, and how
   1 mV barrier at stoichiometry 1e-3) are not part of the tables: below 1e-12 V in the four sets'
   windows.
 - Functions become :class:`~battctl.params.curves.Curve` tables (PCHIP).  OCPs and solid diffusivities
-  over the stoichiometry window extended on each side by min(0.1, half the distance to 0 or 1);
+  over the stoichiometries a particle surface can reach, [1e-3, 1 - 1e-3] where PyBaMM's OCP is
+  finite there (a high-rate discharge drives the surface beyond the SOC window; a table continued
+  linearly there flattened Chen2020's 3C fall to the cut-off until the kinetics met c_max first),
+  else the window extended on each side by min(0.1, half the distance to 0 or 1);
   electrolyte conductivity and diffusivity over [10 mol/m^3, 3 c_e0] (10 mol/m^3 is PyBaMM's own floor
   for both; the upper end is halved towards c_e0 where a fit turns non-positive).  The grid is
   uniform (looked up by index in C) or clustered towards both ends as (1 - cos(pi t))/2 (steep ends:
@@ -245,6 +248,21 @@ def _sto_domain(lo: float, hi: float) -> tuple[float, float]:
     return lo - min(0.1, lo / 2.0), hi + min(0.1, (1.0 - hi) / 2.0)
 
 
+def _reachable_domain(u: Callable[[np.ndarray], np.ndarray], lo: float, hi: float) -> tuple[float, float]:
+    """The stoichiometries a particle surface can reach: beyond the SOC window at high rates (a 3C
+    discharge of Chen2020 drives the NMC surface towards 1 before the voltage reaches its cut-off), where
+    a table continued linearly would flatten the voltage's fall and the kinetics would meet c_max first.
+    So [d, 1 - d] for the smallest d of 1e-3, 1e-2, 5e-2 at which PyBaMM's OCP is finite, else the
+    window with a margin (:func:`_sto_domain`)."""
+    for d in (1e-3, 1e-2, 5e-2):
+        a, b = min(d, lo), max(1.0 - d, hi)
+        with np.errstate(all="ignore"):
+            y = u(np.linspace(a, b, 4097))
+        if np.all(np.isfinite(y)):
+            return a, b
+    return _sto_domain(lo, hi)
+
+
 # ---- temperature -----------------------------------------------------------------------------------
 def _activation_energy(f: Callable[[float], np.ndarray], t_ref: float) -> tuple[Optional[float], str]:
     """E_a [J/mol] of f(T) (an array over concentrations) about t_ref, or (None, why) if not Arrhenius."""
@@ -267,7 +285,7 @@ def _activation_energy(f: Callable[[float], np.ndarray], t_ref: float) -> tuple[
 
 # ---- tables ----------------------------------------------------------------------------------------
 def _table(f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, *, abs_tol: float, rel_tol: float,
-           name: str, source: str, pyname: str) -> tuple[Curve, str]:
+           name: str, source: str, pyname: str, extrapolate: str = "linear") -> tuple[Curve, str]:
     """A PCHIP Curve of f on [lo, hi] meeting the tolerance at the check points (uniform if possible)."""
     def bad(c: Curve, x: np.ndarray):
         # a third and two thirds into each step: a cubic Hermite's error from slope errors e0, e1 is
@@ -281,7 +299,7 @@ def _table(f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, *, abs_t
         y = f(x)
         if not np.all(np.isfinite(y)):
             raise PyBaMMImportError(pyname, f"not finite on [{lo:g}, {hi:g}] (at {x[~np.isfinite(y)][0]:g})")
-        return Curve(x, y, method="pchip", name=name, source=source)
+        return Curve(x, y, method="pchip", name=name, source=source, extrapolate=extrapolate)
 
     best = None
     for n in (257, 513, 1025, MAX_POINTS):
@@ -471,7 +489,7 @@ def from_pybamm(parameter_values, *, name: str = "", temperature_K: Optional[flo
         if rd.has(ent):
             rd.used[ent] = (f"in ocp_{Side[:3].lower()} at {temp:g} K" if temp != t_ref
                             else "zero at T = T_ref; battctl's OCPs carry no entropic term")
-    dom = {"neg": _sto_domain(x0, x100), "pos": _sto_domain(y100, y0)}
+    dom = {"neg": _reachable_domain(u_n, x0, x100), "pos": _reachable_domain(u_p, y100, y0)}
 
     # temperature dependence of the rates and transport properties
     sto_chk = {k: np.linspace(lo, hi, 9) for k, (lo, hi) in dom.items()}
@@ -531,8 +549,12 @@ def from_pybamm(parameter_values, *, name: str = "", temperature_K: Optional[flo
     tabinfo = []
 
     def add(slot, fn, lo, hi, pyname, abs_tol, rel_tol):
+        # below its first node an electrolyte property holds its value, as PyBaMM clamps c_e at 10 mol/m^3
+        # there (a linear continuation of Nyman's kappa turns negative below 0.6 mol/m^3, where Chen2020's
+        # cathode electrolyte goes at 3C)
         c, info = _table(fn, lo, hi, abs_tol=abs_tol, rel_tol=rel_tol, name=slot,
-                         source=f"{pyname} of {src}", pyname=pyname)
+                         source=f"{pyname} of {src}", pyname=pyname,
+                         extrapolate="constant" if slot in ("conductivity_e", "diffusivity_e") else "linear")
         f[slot] = c
         tabinfo.append((slot, info))
         return c

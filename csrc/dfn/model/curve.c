@@ -23,7 +23,7 @@ static double edge_slope(double h0, double h1, double m0, double m1)
 }
 
 int bc_curve_init(bc_curve *c, int kind, int n, const double *x, const double *y, const double *dydx, double scale,
-                  const char *name, bc_err *err)
+                  int clamp, const char *name, bc_err *err)
 {
     c->kind = BC_CURVE_NONE;
     c->n = 0;
@@ -74,6 +74,7 @@ int bc_curve_init(bc_curve *c, int kind, int n, const double *x, const double *y
     c->x0 = x[0];
     c->inv_h = 1.0 / step;
     c->scale = scale;
+    c->clamp = clamp != 0;
     c->kind = kind;
     c->n = n;
     return BC_OK;

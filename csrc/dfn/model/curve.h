@@ -1,7 +1,7 @@
 /*
  * curve.h -- a material curve y(x) as data: a table interpolated by the monotone cubic of Fritsch
  * and Carlson with Fritsch-Butland slopes (the algorithm of SciPy's PchipInterpolator), or linearly;
- * linear continuation with the end value and end slope outside the table.  The NumPy twin is
+ * outside the table, linear continuation with the end value and end slope, or the end value held.  The NumPy twin is
  * battctl.params.curves.Curve; tests/test_curves.py holds the two to round-off.
  *
  * Tables live inline in the model (no allocation, copied with it); y and the node slopes are stored
@@ -19,6 +19,7 @@ enum { BC_CURVE_NONE = 0, BC_CURVE_PCHIP = 1, BC_CURVE_LINEAR = 2, BC_CURVE_HERM
 typedef struct bc_curve {
     int kind, n;
     int uniform;        /* equal steps (to 1e-12 relative): the interval by index, not bisection */
+    int clamp;          /* beyond the table: 0 continue linearly, 1 hold the end value */
     double scale;
     double x0, inv_h;   /* uniform grids: first node and 1/step */
     double x[BC_CURVE_MAXN], y[BC_CURVE_MAXN], d[BC_CURVE_MAXN];  /* nodes, scale*values, scale*slopes */
@@ -27,7 +28,7 @@ typedef struct bc_curve {
 /* Set c from n nodes (and, for HERMITE, the node derivatives dydx; else NULL); validates (n in
  * [2, BC_CURVE_MAXN], finite, x strictly increasing, scale > 0) and names `name` in the error. */
 int bc_curve_init(bc_curve *c, int kind, int n, const double *x, const double *y, const double *dydx, double scale,
-                  const char *name, bc_err *err);
+                  int clamp, const char *name, bc_err *err);
 
 /* y(xq) and, if dy != NULL, dy/dx at xq. */
 static inline double bc_curve_eval(const bc_curve *c, double xq, double *dy)
@@ -35,8 +36,9 @@ static inline double bc_curve_eval(const bc_curve *c, double xq, double *dy)
     const int n = c->n;
     if (xq <= c->x[0] || xq >= c->x[n - 1]) {  /* the ends, and the linear continuation beyond them */
         int e = xq <= c->x[0] ? 0 : n - 1;
-        if (dy) *dy = c->d[e];
-        return c->y[e] + c->d[e] * (xq - c->x[e]);
+        double s = c->clamp ? 0.0 : c->d[e];
+        if (dy) *dy = s;
+        return c->y[e] + s * (xq - c->x[e]);
     }
     int k;
     if (c->uniform) {

@@ -151,8 +151,8 @@ int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, i
                       bc_err *err);
 
 /* The same with material curves: `tail` holds, per slot of BC_DFN_CURVES in order,
- * [n, kind, scale, x_0 .. x_{n-1}, y_0 .. y_{n-1}] and, for kind HERMITE, dy/dx at the nodes
- * (n = 0: the built-in, then just [0, 0, 0]);
+ * [n, kind, scale, extrapolation (0 linear, 1 constant), x_0 .. x_{n-1}, y_0 .. y_{n-1}] and, for
+ * kind HERMITE, dy/dx at the nodes (n = 0: the built-in, then just [0, 0, 0, 0]);
  * tail_len its length (0 or NULL tail: all built-in). */
 int bc_dfn_model_init_curves(bc_dfn_model *m, const bc_dfn_params *p, const double *tail, int64_t tail_len, int nn,
                              int ns, int np, int nr_n, int nr_p, bc_err *err);

@@ -84,18 +84,22 @@ int bc_dfn_read_curves(bc_dfn_model *m, const double *tail, int64_t len, bc_err 
     for (int s = 0; s < BC_DFN_NCURVE; ++s) {
         const char *name = bc_dfn_curve_names[s];
         if (tail == NULL || len == 0) break;
-        if (at + 3 > len) return bc_fail(err, BC_EVALUE, "params: the curve data ends before %s's header", name);
-        double nd = tail[at], kd = tail[at + 1], scale = tail[at + 2];
+        if (at + 4 > len) return bc_fail(err, BC_EVALUE, "params: the curve data ends before %s's header", name);
+        double nd = tail[at], kd = tail[at + 1], scale = tail[at + 2], ex = tail[at + 3];
         if (!(nd >= 0.0 && nd <= BC_CURVE_MAXN && nd == (double)(int)nd))
             return bc_fail(err, BC_EVALUE, "%s: the point count must be 0 or 2 .. %d, got %g", name, BC_CURVE_MAXN, nd);
         int n = (int)nd;
-        at += 3;
+        at += 4;
         if (n == 0) continue;
+        if (!(kd == BC_CURVE_PCHIP || kd == BC_CURVE_LINEAR || kd == BC_CURVE_HERMITE))
+            return bc_fail(err, BC_EVALUE, "%s: unknown interpolation code %g", name, kd);
+        if (!(ex == 0.0 || ex == 1.0))
+            return bc_fail(err, BC_EVALUE, "%s: the extrapolation code must be 0 (linear) or 1 (constant), got %g", name, ex);
         int cols = kd == BC_CURVE_HERMITE ? 3 : 2;  /* x, y (and dy/dx) */
         if (at + cols * (int64_t)n > len)
             return bc_fail(err, BC_EVALUE, "%s: the curve data ends inside its table (%d points announced)", name, n);
         if (bc_curve_init(&m->cv[s], (int)kd, n, tail + at, tail + at + n, cols == 3 ? tail + at + 2 * n : NULL, scale,
-                          name, err) != BC_OK)
+                          ex == 1.0, name, err) != BC_OK)
             return BC_EVALUE;
         at += cols * (int64_t)n;
     }
