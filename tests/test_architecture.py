@@ -26,6 +26,7 @@ ALLOWED = {
     "switching": {"params", "cell", "aging", "pack", "dp"},
     "slow": {"params", "cell", "aging", "cycles", "pack", "vehicle", "dp"},
     "reproduce": {"params", "cell", "aging", "cycles", "pack", "vehicle", "dp", "phev", "switching"},
+    "studies": {"params", "cell", "aging", "cycles", "pack", "vehicle", "dp", "phev", "switching"},
 }
 # (importer module, imported package): the one sanctioned exception, with its reason
 EXCEPTIONS = {("battctl.vehicle.powersplit", "slow"): "Powertrain.transition_numpy runs the NumPy twin for tests"}

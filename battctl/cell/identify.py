@@ -19,7 +19,7 @@ rates, windows).
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Optional
 
 import numpy as np
@@ -147,8 +147,8 @@ def identify_ecm(soc=None, *, cell: CellParameters = A123_MOURA2011, sei: SEIPar
     use_cache = as_bool(use_cache, "use_cache")
     digest = cache.key(ECM_ALGORITHM, cell, sei, options, s)
     path = cache.cached_path("cell_ecm", digest)
-    if use_cache and path.exists():
-        return CellECM.load(path)
+    if use_cache and path.exists():   # the voltage window is the cell's (files written before kept 2.0-3.6 V)
+        return replace(CellECM.load(path), v_min_V=cell.v_min_V, v_max_V=cell.v_max_V)
 
     runs = sweep(functools.partial(slow_run, soc_grid=s, cell=cell, sei=sei, options=options),
                  {"direction": ["discharge", "charge"]}, executor=executor, max_workers=max_workers,
@@ -178,7 +178,7 @@ def identify_ecm(soc=None, *, cell: CellParameters = A123_MOURA2011, sei: SEIPar
     src = (f"DFN-identified ({ECM_ALGORITHM}: OCV = mean of C/{options.ocv_c_divisor:g} discharge and charge; "
            f"R from {options.pulse_c_rate:g}C steps of {options.pulse_s:g} s) on {cell.source}; SEI {sei.source}; "
            f"key {digest[:12]}")
-    ecm = CellECM(s, ocv, rd, rc, cell.capacity_window_Ah, source=src)
+    ecm = CellECM(s, ocv, rd, rc, cell.capacity_window_Ah, v_min_V=cell.v_min_V, v_max_V=cell.v_max_V, source=src)
     if use_cache:
         ecm.save(path, {"cell": cell, "sei": sei, "options": options, "cache_key": digest})
     return ecm

@@ -176,9 +176,12 @@ def control_pack(variant: str = "dfn", *, cell: Optional[CellECM] = None, n_cell
     if case is not None:
         if cell is not None:
             raise ValueError("cell: a case brings its own ECM; leave cell unset")
-        return SwitchedCells(case.ecm, case.film_map(variant), n_cells=n_cells, dt_s=dt_s, **kwargs)
-    return SwitchedCells(cell if cell is not None else default_cell(), default_film_map(variant),
-                         n_cells=n_cells, dt_s=dt_s, **kwargs)
+        ecm, fmap = case.ecm, case.film_map(variant)
+    else:
+        ecm, fmap = (cell if cell is not None else default_cell()), default_film_map(variant)
+    # eq. 4.6's soft voltage limits are the cell's own window (Table 2.1's 2.0-3.6 V for the thesis's cell)
+    kwargs.setdefault("voltage_limits_V", (ecm.v_min_V, ecm.v_max_V))
+    return SwitchedCells(ecm, fmap, n_cells=n_cells, dt_s=dt_s, **kwargs)
 
 
 def _terminal(options: "Ch4Options") -> dict:
