@@ -13,7 +13,10 @@ from battctl.studies import compare_cells, eq324_check, nmc_surrogate_cell, ocv_
 from battctl.studies.any_cell import QUICK_MESH
 from battctl.studies.cells import CHEN2020_WINDOWS, graphite_ocp_chen2020, nmc811_ocp_chen2020
 
-NMC_LIMITS_A = (70.0, 10.0)
+NMC_LIMITS_A = (70.0, 10.0)   # the surrogate keeps Table 2.1's electrodes: the A123's datasheet limits
+#: LG INR21700 M50 product specification (LG Chem, 2016): max. continuous discharge 7,275 mA (1.5C of 4,850 mAh),
+#: max. charge 3,395 mA (0.7C)
+LGM50_LIMITS_A = (7.275, 3.395)
 
 
 @pytest.fixture(scope="module")
@@ -124,3 +127,22 @@ def test_bad_input_is_named():
         run_pipeline(A123_MOURA2011, energy_kWh=-1.0, progress=False)
     with pytest.raises(TypeError, match="ecm"):
         size_pack(5.0, None)
+
+
+def test_chen2020_lg_m50_through_the_pipeline(a123):
+    """The LG M50 of PyBaMM's Chen2020 set (``from_pybamm``): sloped OCV as the surrogate's, and eq. 3.24's
+    energy side an order above LFP's; its weak pack (1.5C) leaves the cruise battery power far below."""
+    pybamm = pytest.importorskip("pybamm")
+    from battctl.params import from_pybamm
+
+    r = run_pipeline(from_pybamm(pybamm.ParameterValues("Chen2020")), progress=False, current_limits_A=LGM50_LIMITS_A)
+    assert r.ecm.capacity_Ah == pytest.approx(5.0, rel=0.05)
+    assert (r.ecm.v_min_V, r.ecm.v_max_V) == (2.5, 4.2)
+    ow = ocv_window_stats(r.ecm)
+    assert ow["spread_V"] > 0.2 and 3.6 < ow["mean_ocv_V"] < 3.8
+    assert eq324_check(r)["energy_side_median"] > 5 * eq324_check(a123)["energy_side_median"]
+    assert r.pack.energy_Wh() == pytest.approx(5000.0, rel=1e-9)
+    # the feasibility table admits no cell power beyond v_max x I_max (the current limit)
+    f = r.feasibility
+    assert not f.feasible[:, np.abs(f.power_grid_W) > 4.2 * LGM50_LIMITS_A[0]].any()
+    assert f.feasible[:, f.power_grid_W > 0].any() and f.feasible[:, f.power_grid_W < 0].any()

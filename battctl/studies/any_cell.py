@@ -25,8 +25,10 @@ What followed the A123 cell and now follows the cell (each a change of this pipe
 * ECM limits: ``identify_ecm`` now gives the cell's voltage window (it kept CellECM's 2.0-3.6 V default);
   the current limits (A123 datasheet, 70 A discharge / 10 A charge) are the ``current_limits_A``
   argument, required for any other cell;
-* the feasibility table's power grid (+-600 W per A123 cell) scales with the cell's energy, so that it
-  covers the same pack power, and its current limits are the cell's;
+* the feasibility table's power grid (+-600 W per A123 cell) spans +-1.05 v_max I_max of the cell: no
+  power beyond it can meet the current limit, and the grid resolves the feasible band of a cell rated
+  for a few C as well as of the A123's 30C (the admissible sets' lookup is conservative, so a band
+  narrower than two grid steps admits nothing); its current limits are the cell's;
 * Chapter 4's soft voltage limits of eq. 4.6 (``SwitchedCells``' 2.0-3.6 V default) are now the ECM's
   window (:func:`battctl.switching.ch4.control_pack`);
 * the vehicle keeps Table 2.3's 1471 kg: the cells' masses are not in ``CellParameters``, so a pack of
@@ -59,14 +61,11 @@ THESIS_ENERGY_KWH = 5.0
 THESIS_N_SERIES = 110
 #: A123 ANR26650M1A datasheet current limits [A] (discharge, charge), as :func:`battctl.pack.ecm.interim_a123_ecm`.
 A123_CURRENT_LIMITS_A = (70.0, 10.0)
-#: Per-cell power span of the thesis's feasibility table [W] (:meth:`BatteryFeasibility.from_pack`).
-A123_POWER_SPAN_W = 600.0
+#: The feasibility table's power grid spans +-(this x v_max_V x the larger current limit) [W].
+POWER_SPAN_MARGIN = 1.05
 #: The film-aware SDP's weight on energy (thesis Sec. 3.4.2, "best mix").
 ALPHA_MIX = 0.84
 QUICK_MESH = Mesh(6, 4, 6, 6, 6)
-#: The A123 cell's nominal voltage [V] (ANR26650M1A datasheet, 3.3 V), with its 2.3 Ah the 7.59 Wh per cell
-#: behind Table 3.1's counts (263 cells for 2 kWh) and behind the +-600 W span of the feasibility table.
-A123_MEAN_OCV_V = 3.3
 
 
 def size_pack(energy_kWh: float, ecm: CellECM, n_series: Optional[float] = None) -> Pack:
@@ -111,7 +110,9 @@ class CellPipelineResult:
     pack : Pack of ``energy_kWh``
     feasibility : BatteryFeasibility (DFN) ; problem : PHEVProblem
     policies : dict name -> SDPPolicy ("energy": alpha = 1, "mix": alpha = 0.84 with the film map)
-    trips : dict name -> TripMetrics over 2 x FTP-72 from SOC 0.6 on the pack ECM
+    trips : dict name -> TripMetrics over 2 x FTP-72 from SOC 0.6 on the pack ECM (a policy whose
+        closed loop meets a state without an admissible control is left out, its error in
+        ``notes["trip_failures"]``)
     table41 : Table41 (Chapter 4)
     seconds : wall time of each step [s]
     """
@@ -224,6 +225,7 @@ def run_pipeline(cell: CellParameters, sei: Optional[SEIParameters] = None, *,
     -------
     CellPipelineResult
     """
+    from ..errors import NoAdmissibleControlError
     from ..phev.closed_loop import simulate_policy, trip_metrics
     from ..phev.problem import CostSpec, PHEVGrid, build_problem
     from ..phev.strategies import DEFAULT_SOC0, two_ftp72
@@ -267,7 +269,9 @@ def run_pipeline(cell: CellParameters, sei: Optional[SEIParameters] = None, *,
     pack = size_pack(energy, ecm, n_series)
 
     t = time.perf_counter()
-    span = A123_POWER_SPAN_W * (pack.energy_Wh() / pack.n_cells) / _a123_cell_Wh()
+    # beyond v_max x I_max the current limit is violated (V <= v_max in both directions), so this span
+    # covers every feasible power and resolves the feasible band whatever the cell's power rating
+    span = POWER_SPAN_MARGIN * cell.v_max_V * max(i_dis, i_chg)
     feas = build_dfn_feasibility(np.linspace(0.0, 1.0, 21 if quick else 101),
                                  np.linspace(-span, span, 61 if quick else 241), cell=cell, sei=sei,
                                  i_max_discharge_A=i_dis, i_max_charge_A=i_chg, dfn=dfn, **kw)
@@ -283,11 +287,15 @@ def run_pipeline(cell: CellParameters, sei: Optional[SEIParameters] = None, *,
 
     t = time.perf_counter()
     specs = {"energy": CostSpec("blended"), "mix": CostSpec("blended", alpha=ALPHA_MIX, health="film")}
-    pols, trips = {}, {}
+    pols, trips, trip_failures = {}, {}, {}
     v = two_ftp72()
     for k, spec in specs.items():
         pols[k], _ = prob.solve(spec, film_map=fmap if spec.health == "film" else None)
-        sim, _ = simulate_policy(prob, pols[k], v, DEFAULT_SOC0, film_map=fmap)
+        try:
+            sim, _ = simulate_policy(prob, pols[k], v, DEFAULT_SOC0, film_map=fmap)
+        except NoAdmissibleControlError as exc:   # a weak pack: reported, the other steps still run
+            trip_failures[k] = str(exc)
+            continue
         trips[k] = trip_metrics(sim, fmap)
     sec["phev_sdp"] = time.perf_counter() - t
 
@@ -304,6 +312,7 @@ def run_pipeline(cell: CellParameters, sei: Optional[SEIParameters] = None, *,
                      f"for {pack.energy_Wh() / 1000:.3f} kWh",
              "feasibility_power_span_W": span,
              "vehicle": "Table 2.3 vehicle, 1471 kg (the pack's mass change is not modelled)",
+             "trip_failures": trip_failures,
              "ch4": "Table 4.1 only (the alternative maps of Fig. 4.10 and the discharge case are not run)"}
     return CellPipelineResult(cell, sei, fmap, ecm, pack, feas, prob, pols, trips, tab, energy, quick, sec, notes)
 
@@ -344,11 +353,6 @@ def _a123_mean_ocv_V() -> float:
     s = np.linspace(0.0, 1.0, 401)
     v = np.array([float(m.ocv(float(z))) for z in s])
     return float(np.mean(0.5 * (v[1:] + v[:-1])))
-
-
-def _a123_cell_Wh() -> float:
-    """The A123 cell's energy behind the +-600 W span: 2.3 Ah x 3.3 V [Wh]."""
-    return 2.3 * A123_MEAN_OCV_V
 
 
 __all__ = ["run_pipeline", "size_pack", "CellPipelineResult", "THESIS_ENERGY_KWH", "A123_CURRENT_LIMITS_A"]

@@ -170,9 +170,10 @@ def compare_cells(result_a, result_b):
                    cruise_battery_power_high_soc_W=float(np.nanmean(ps["battery_power_W"][hi])),
                    cruise_engine_on_low_soc_fraction=float(np.nanmean(ps["engine_on_fraction"][lo])),
                    cruise_engine_on_high_soc_fraction=float(np.nanmean(ps["engine_on_fraction"][hi])))
-        for k, m in r.trips.items():
-            row[f"ftp72x2_{k}_energy_cost_usd"] = m.energy_cost_usd
-            row[f"ftp72x2_{k}_film_growth_m_per_km"] = m.film_growth_m_per_km
+        for k in r.policies:
+            m = r.trips.get(k)
+            row[f"ftp72x2_{k}_energy_cost_usd"] = m.energy_cost_usd if m is not None else np.nan
+            row[f"ftp72x2_{k}_film_growth_m_per_km"] = m.film_growth_m_per_km if m is not None else np.nan
         red = r.table41.reduction_pct("control")
         row.update(ddp_film_reduction_pct=red["ddp"], heuristic_film_reduction_pct=red["heuristic"],
                    ddp_delay_share_pct=r.table41.delay_share_pct, ddp_max_soc_gap=r.table41.max_soc_gap)
