@@ -256,7 +256,6 @@ def run_pipeline(cell: CellParameters, sei: Optional[SEIParameters] = None, *,
     as_float(i_chg, "current_limits_A[1]", lo=0.0, lo_open=True)
 
     dfn = DFNOptions(mesh=QUICK_MESH) if quick else DFNOptions()
-    q = cell.capacity_nominal_Ah
     sec: dict = {}
     kw = dict(executor=("serial" if quick else "process") if executor is None else executor, progress=progress)
 

@@ -86,8 +86,7 @@ def nmc_surrogate_cell(n_points: int = 513) -> CellParameters:
     cp = Curve.from_function(nmc811_ocp_chen2020, 0.2, 0.95, n_points, method="hermite", dfdx=_d_nmc,
                              spacing="adaptive", name="ocp_pos", source=f"NMC811, {SOURCE_CHEN2020}")
     q_window = base.capacity_neg_Ah * (x1 - x0)
-    q_pos = base.capacity_pos_Ah if hasattr(base, "capacity_pos_Ah") else (
-        base.solid_fraction_pos * base.length_pos_m * base.area_m2 * base.conc_max_pos_mol_m3 * 96485.33212 / 3600.0)
+    q_pos = base.solid_fraction_pos * base.length_pos_m * base.area_m2 * base.conc_max_pos_mol_m3 * 96485.33212 / 3600.0
     c_max_pos = base.conc_max_pos_mol_m3 * q_window / (q_pos * (y0 - y1))
     return base.replace(ocp_neg=cn, ocp_pos=cp, theta_neg_0pct=x0, theta_neg_100pct=x1, theta_pos_0pct=y0,
                         theta_pos_100pct=y1, conc_max_pos_mol_m3=c_max_pos, v_min_V=2.5, v_max_V=4.2,
