@@ -67,6 +67,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
                     progress=not args.no_progress)
     print(f"{len(res.computed())} nodes computed, {len(res.loaded())} loaded, {res.wall_s:.1f} s; "
           f"report: {args.out}/report/index.html (and index.md); log: {args.out}/run_log.json")
+    if args.gallery is not None:
+        from pathlib import Path
+
+        from .reproduce.gallery import write_gallery
+
+        print(f"gallery: {write_gallery(Path(args.out) / 'report', args.gallery)}")
     return 0
 
 
@@ -119,6 +125,9 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--serial", action="store_true", help="run the nodes one after the other in this process")
     ex.add_argument("--dask", default=None, metavar="ADDR", help="submit the nodes to a Dask scheduler "
                     "(tcp://host:port)")
+    p.add_argument("--gallery", default=None, metavar="DIR", help="then copy the README gallery's figures "
+                   "(battctl.reproduce.gallery.GALLERY) and their MANIFEST.json into DIR (the repository's: "
+                   "docs/gallery)")
     p.add_argument("--no-progress", action="store_true",
                    help="no progress bar (BATTCTL_PROGRESS=0 hides them everywhere)")
     p.set_defaults(func=_cmd_reproduce)

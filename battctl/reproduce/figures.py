@@ -106,9 +106,20 @@ FIGURES = (
      "k_n x 10", _fig_4_5),
 )
 
+#: number -> the nodes whose artefacts the figure is drawn from (the drawing function sees only these)
+NODES = {"2.6": ("film_map",), "2.16": ("chain",), "3.4": ("strategies",), "3.7": ("beta_sweep",),
+         "3.8": ("battery_size",), "3.10": ("trip_distance",), "3.11": ("price",), "3.14": ("pareto_film",),
+         "3.18": ("pareto_ah",), "4.5": ("table_4_1", "table_4_1_fast")}
+
+
+def figure_file(number: str) -> str:
+    """The file name of figure ``number`` in the report (``"3.14"`` -> ``"fig_3_14.png"``)."""
+    return f"fig_{number.replace('.', '_')}.png"
+
 
 def write_figures(artefacts: dict, folder: Path) -> list[tuple]:
-    """Draw every figure of :data:`FIGURES` into ``folder`` as ``fig_<n>.png``.
+    """Draw every figure of :data:`FIGURES` into ``folder`` as :func:`figure_file`, each from the artefacts of
+    its :data:`NODES` only.
 
     Returns
     -------
@@ -127,12 +138,12 @@ def write_figures(artefacts: dict, folder: Path) -> list[tuple]:
     for num, caption, draw in FIGURES:
         fig = plt.figure(figsize=(7.0, 4.4))     # pyplot's current figure: FilmMap.plot's colorbar lands on it
         try:
-            own = draw(artefacts, fig)            # a study's own plot function may return its own Figure
+            own = draw({n: artefacts[n] for n in NODES[num]}, fig)   # a study's plot may return its own Figure
             if own is not None and own is not fig:
                 plt.close(fig)
                 fig = own
             fig.tight_layout()
-            path = folder / f"fig_{num.replace('.', '_')}.png"
+            path = folder / figure_file(num)
             fig.savefig(path, dpi=90)
         finally:
             plt.close(fig)
