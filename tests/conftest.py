@@ -58,3 +58,18 @@ def blended(prob):
     from battctl.phev.problem import CostSpec
 
     return prob.solve(CostSpec("blended"))
+
+
+@pytest.fixture(scope="session")
+def reproduce_quick_run(tmp_path_factory):
+    """One ``battctl reproduce --quick --gallery OUT/gallery`` run per session (about 90 s on 2 cores), shared
+    by the report's tests and the gallery's: ``OUT/report/``, ``OUT/run_log.json``, ``OUT/gallery/``."""
+    import warnings
+
+    from battctl.cli import main
+
+    out = tmp_path_factory.mktemp("reproduce")
+    with warnings.catch_warnings():       # a checkout with edits: the gallery warns that its commit is dirty
+        warnings.filterwarnings("ignore", message="report: made from", category=UserWarning)
+        assert main(["reproduce", "--quick", "--out", str(out), "--no-progress", "--gallery", str(out / "gallery")]) == 0
+    return out

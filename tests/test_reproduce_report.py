@@ -70,12 +70,9 @@ def _md_sections(text: str) -> dict:
 
 
 @pytest.fixture(scope="module")
-def quick_run(tmp_path_factory):
-    from battctl.cli import main
-
-    out = tmp_path_factory.mktemp("reproduce")
-    assert main(["reproduce", "--quick", "--out", str(out), "--no-progress"]) == 0
-    return out
+def quick_run(reproduce_quick_run):
+    """The session's ``battctl reproduce --quick`` run (tests/conftest.py; the gallery's tests share it)."""
+    return reproduce_quick_run
 
 
 @pytest.mark.slow
