@@ -3,7 +3,9 @@
 * :mod:`battctl.reproduce.dag` -- nodes, keys, the artefact store, the runner (process pool, serial, Dask);
 * :mod:`battctl.reproduce.nodes` -- the studies as nodes, with quick and full parameters;
 * :mod:`battctl.reproduce.rows`, :mod:`~battctl.reproduce.figures`, :mod:`~battctl.reproduce.report` -- the
-  report beside the thesis's values.
+  report beside the thesis's values;
+* :mod:`battctl.reproduce.gallery` -- the README's gallery: a few of the report's figures and their manifest
+  (``battctl reproduce --quick --gallery docs/gallery``).
 
 ``reproduce(out, quick=True)`` runs (or loads) every node into ``out/cache/``, logs each node's wall time
 and status to ``out/run_log.json`` and writes ``out/report/index.html`` and ``index.md``.
