@@ -1,0 +1,69 @@
+"""An imported cell against PyBaMM (issue 21, part 4): Chen2020 (LG M50) in battctl and in PyBaMM's own
+DFN, at equal mesh (20 cells in every domain) and tolerance (:mod:`battctl.bench.pybamm_cells`).
+
+Measured here (PyBaMM 26.12): 1C discharge 2.15 mV RMS (max 27.7 mV, at t = 0), CC-CV charge 1.48 mV
+RMS in the CC phase and 2.1 % of C/50 RMS in the CV current, 0 and 45 degC 2.15 mV RMS, end times
+within 1 s.  The difference is the particle-surface extrapolation (see the module): it halves as the
+shells double, which the convergence test shows.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pybamm = pytest.importorskip("pybamm")
+
+from battctl.bench import pybamm_cells as pc  # noqa: E402
+from battctl.params import from_pybamm  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def chen():
+    pv = pybamm.ParameterValues("Chen2020")
+    return pv, from_pybamm(pv, name="Chen2020")
+
+
+@pytest.fixture(scope="module")
+def one_c(chen):
+    pv, cell = chen
+    return pc.run_battctl(cell, "1c"), pc.run_pybamm(pv, "1c", cell)
+
+
+def test_1c_discharge_agrees_with_pybamm(one_c):
+    c = pc.compare(*one_c, "1c")
+    assert c.rms_mV < 3.0                     # measured 2.15 mV
+    assert abs(c.end_battctl_s - c.end_pybamm_s) < 5.0   # measured 0.7 s
+    assert c.window_s[1] > 3400.0             # the whole discharge but the last minute
+
+
+def test_the_difference_is_the_particle_mesh(chen, one_c):
+    """Halving the shells' width halves the difference: a first-order discretisation term (the
+    surface extrapolation), not a difference of the cells."""
+    pv, cell = chen
+    coarse = dict(pc.MESH20, n_r_neg=10, n_r_pos=10)
+    c10 = pc.compare(pc.run_battctl(cell, "1c", coarse), pc.run_pybamm(pv, "1c", cell, coarse), "1c")
+    c20 = pc.compare(*one_c, "1c")
+    assert c10.rms_mV > 1.8 * c20.rms_mV      # measured 5.29 -> 2.15 mV
+    assert c10.max_mV > 1.6 * c20.max_mV      # measured 51.6 -> 27.7 mV (at t = 0)
+
+
+def test_cccv_charge_agrees_with_pybamm(chen):
+    pv, cell = chen
+    c = pc.compare(pc.run_battctl(cell, "cccv"), pc.run_pybamm(pv, "cccv", cell), "cccv")
+    assert c.rms_mV < 3.0                     # CC phase, measured 1.48 mV
+    assert c.cv_current_rms_rel < 0.05        # CV current, measured 2.1 % of C/50
+    assert c.end_battctl_s == pytest.approx(c.end_pybamm_s, rel=5e-3)
+
+
+@pytest.mark.parametrize("kind", ["1c_0C", "1c_45C"])
+def test_temperatures_agree_with_pybamms_arrhenius(chen, one_c, kind):
+    pv, cell = chen
+    ours = pc.run_battctl(cell, kind)
+    c = pc.compare(ours, pc.run_pybamm(pv, kind, cell), kind)
+    assert c.rms_mV < 3.0                     # measured 2.15 mV at both temperatures
+    # the temperature moves the voltage by far more than the two codes differ: a missing Arrhenius
+    # factor (or a wrong one) would show
+    base = one_c[0]
+    t = ours.t[(ours.t > 300) & (ours.t < 3000)]
+    shift_mV = np.sqrt(np.mean((np.interp(t, ours.t, ours.V) - np.interp(t, base.t, base.V)) ** 2)) * 1e3
+    assert shift_mV > 10 * c.rms_mV
