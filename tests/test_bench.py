@@ -17,9 +17,11 @@ from battctl.bench.runner import Case, run_case
 
 
 def _pool_threads(_inputs) -> dict:
+    """Thread count of every pool that can have more than one (a BLAS built without threading, such
+    as the one pybammsolvers loads once PyBaMM is imported, always reports 1)."""
     from threadpoolctl import threadpool_info
 
-    return {p["filepath"]: p["num_threads"] for p in threadpool_info()}
+    return {p["filepath"]: p["num_threads"] for p in threadpool_info() if p.get("threading_layer") != "disabled"}
 
 
 def _pinned_case(seen: dict) -> Case:
