@@ -111,9 +111,11 @@ def test_a_different_cell_is_labelled_not_comparable(capsys):
                repeats=1)
     row = run_case(toy, out=io.StringIO(), threads=1)
     assert row["references"]["ref"]["note"] == "different cell"
-    # every other PyBaMM comparison of the DFN cases is on the same cell
-    assert {name for c in discover().values() for name in c.references if "pybamm" in name} == {PYBAMM_SAME,
-                                                                                                 PYBAMM_PRADA}
+    # every other PyBaMM comparison is on the same cell: battctl's exported, or PyBaMM's Chen2020 imported
+    from battctl.bench.case_chen2020 import PYBAMM_CHEN
+
+    assert {name for c in discover().values() for name in c.references if "pybamm" in name} == {
+        PYBAMM_SAME, PYBAMM_PRADA, PYBAMM_CHEN}
     assert [c.name for c in discover().values() if PYBAMM_PRADA in c.references] == ["dfn_1c"]
 
 
