@@ -222,9 +222,15 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
         /* ---- shells */
         const double *gin = r == 0 ? m->gin_n : m->gin_p, *gout = r == 0 ? m->gout_n : m->gout_p;
         const double gsurf = r == 0 ? m->gsurf_n : m->gsurf_p;
-        const int var_d = r == 0 ? m->tab_ds_n : m->tab_ds_p;
+        const int var_d = (r == 0 ? m->tab_ds_n : m->tab_ds_p) && nr > 1;
         const double *cs = y + ics, icm = 1.0 / cmax, idr = 1.0 / (r == 0 ? m->dr_n : m->dr_p);
         const double *fin = r == 0 ? m->fin_n : m->fin_p, *fout = r == 0 ? m->fout_n : m->fout_p;
+        /* a concentration-dependent D: D(c_i / c_max) and dD/dc_i of every shell, once per particle */
+        double Ds[BC_DFN_MAXR], dDs[BC_DFN_MAXR];
+        for (int i = 0; var_d && i < nr; ++i) {
+            Ds[i] = bc_dfn_diff_s(m, r == 0 ? 0 : 1, cs[i] * icm, &dDs[i]);
+            dDs[i] *= icm;
+        }
         for (int i = 0; i < nr; ++i) {
             /* the shells' constant diffusion entries by their precomputed positions (most of the
              * matrix's entries: a search per entry was half the evaluation) */
@@ -233,22 +239,18 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
                 bad |= 2;  /* not in the pattern: a bug */
                 continue;
             }
-            if (var_d && nr > 1) {
-                /* face flux q = 0.5 (D_i + D_{i+1}) (c_{i+1} - c_i) / dr, D_i = D(c_i / c_max): the row is
+            if (var_d) {
+                /* face flux q = 0.5 (D_i + D_{i+1}) (c_{i+1} - c_i) / dr: the row is
                  * dc_i/dt - fout_i q_out + fin_i q_in */
-                double dDi, Di = bc_dfn_diff_s(m, r == 0 ? 0 : 1, cs[i] * icm, &dDi);
-                dDi *= icm;
                 if (i > 0) {
-                    double dDm, Dm = bc_dfn_diff_s(m, r == 0 ? 0 : 1, cs[i - 1] * icm, &dDm), dc = cs[i] - cs[i - 1];
-                    double a0 = fin[i] * idr;
-                    val[q3[1]] += a0 * (0.5 * (Dm + Di) + 0.5 * dDi * dc);
-                    val[q3[0]] += a0 * (-0.5 * (Dm + Di) + 0.5 * dDm * icm * dc);
+                    double dc = cs[i] - cs[i - 1], a0 = fin[i] * idr, Df = 0.5 * (Ds[i - 1] + Ds[i]);
+                    val[q3[1]] += a0 * (Df + 0.5 * dDs[i] * dc);
+                    val[q3[0]] += a0 * (-Df + 0.5 * dDs[i - 1] * dc);
                 }
                 if (i + 1 < nr) {
-                    double dDp, Dp = bc_dfn_diff_s(m, r == 0 ? 0 : 1, cs[i + 1] * icm, &dDp), dc = cs[i + 1] - cs[i];
-                    double a1 = fout[i] * idr;
-                    val[q3[2]] -= a1 * (0.5 * (Di + Dp) + 0.5 * dDp * icm * dc);
-                    val[q3[1]] -= a1 * (-0.5 * (Di + Dp) + 0.5 * dDi * dc);
+                    double dc = cs[i + 1] - cs[i], a1 = fout[i] * idr, Df = 0.5 * (Ds[i] + Ds[i + 1]);
+                    val[q3[2]] -= a1 * (Df + 0.5 * dDs[i + 1] * dc);
+                    val[q3[1]] -= a1 * (-Df + 0.5 * dDs[i] * dc);
                 }
             } else {
                 if (i > 0) {
