@@ -42,10 +42,9 @@ def main() -> int:
         arrays, meta = cache.load(path)
         sei = SEI_BASHASH2011 if v == "bashash2011" else SEI_RAMADASS2004
         opts = fm.MapOptions()
-        for k in (7, 29):
+        # no_rest_discharge's rows are post-processed from the dfn variant's (checked through it)
+        for k in () if v == "no_rest_discharge" else (7, 29):
             row = fm.film_rate_row(s[k], currents_A=c, cell=A123_MOURA2011, sei=sei, options=opts)
-            if v == "no_rest_discharge":
-                continue   # its rows are post-processed from the dfn variant's (checked through it)
             if not _same(row["rate_m_s"], arrays["rate_m_s"][k]):
                 bad.append(f"{path.name} row {k}")
         if not bad:

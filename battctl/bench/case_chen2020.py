@@ -23,15 +23,11 @@ PYBAMM_CHEN = "pybamm IDAKLU (Chen2020)"
 
 def _setup(kind: str, rtol=None, atol=None):
     def setup() -> dict:
+        import pybamm  # ImportError -> the runner reports "skipped" (the set's numbers come from PyBaMM)
+
         from ..params import from_pybamm
         from . import pybamm_cells as pc
 
-        try:
-            import pybamm
-        except ImportError:
-            pybamm = None
-        if pybamm is None:   # battctl needs the set's numbers, which come from PyBaMM
-            raise ImportError("the Chen2020 cases need PyBaMM (pip install 'battctl[bench]')")
         pv = pybamm.ParameterValues("Chen2020")
         cell = from_pybamm(pv, name="Chen2020")
         return {"kind": kind, "ours": pc.battctl_solver(cell, kind, rtol=rtol, atol=atol),

@@ -145,7 +145,7 @@ def pybamm_solver(parameter_values, kind: str, cell, mesh: dict = MESH20, rtol: 
                "r_p": mesh["n_r_pos"]}
     solver = pybamm.IDAKLUSolver(rtol=rtol, atol=atol)
     kw = dict(var_pts=var_pts, solver=solver, **pybamm_fv_discretisation(model))
-    n_drive = len(drive(cell))
+    prof = drive(cell)
     if kind == "cccv":   # an experiment: each solve re-runs its steps on the built models
         exp = pybamm.Experiment([f"Charge at {0.5 * q} A until {cell.v_max_V} V",
                                  f"Hold at {cell.v_max_V} V until {q / 50} A"])
@@ -157,7 +157,7 @@ def pybamm_solver(parameter_values, kind: str, cell, mesh: dict = MESH20, rtol: 
         if kind == "drive":
             from .case_dfn import zoh_knots
 
-            knots = zoh_knots(drive(cell))
+            knots = zoh_knots(prof)
             pv["Current function [A]"] = pybamm.Interpolant(*knots, pybamm.t, interpolator="linear")
             t_eval, t_interp, soc0 = knots[0], None, DRIVE_SOC0
         else:
@@ -183,7 +183,7 @@ def pybamm_solver(parameter_values, kind: str, cell, mesh: dict = MESH20, rtol: 
         I = np.asarray(sol["Current [A]"].entries, dtype=float)
         ce = np.asarray(sol["Electrolyte concentration [mol.m-3]"].entries, dtype=float).min(axis=0)
         if kind == "drive":   # the knot instants 1, 2, ..., n (before each ramp)
-            keep = np.isin(t, np.arange(1.0, n_drive + 1.0))
+            keep = np.isin(t, np.arange(1.0, len(prof) + 1.0))
             t, V, I, ce = t[keep], V[keep], I[keep], ce[keep]
             _, first = np.unique(t, return_index=True)
             t, V, I, ce = t[first], V[first], I[first], ce[first]

@@ -288,16 +288,14 @@ def pack(cell: CellParameters, sei: SEIParameters) -> np.ndarray:
     if not isinstance(sei, SEIParameters):
         raise TypeError(f"sei: expected SEIParameters, got {type(sei).__name__}")
     src = {"cell": cell, "sei": sei}
-    scaled = {"rate_constant_neg", "rate_constant_pos", "diffusivity_neg_m2_s", "diffusivity_pos_m2_s",
-              "diffusivity_e_m2_s"}
+    scaled = {prop for _, prop in ARRHENIUS}
     head = np.array([float(getattr(src[o], a)) * (cell.arrhenius_factor(a) if o == "cell" and a in scaled else 1.0)
                      for _, o, a in PACK_ORDER], dtype=np.float64)
     if all(getattr(cell, name) is None for name, _, _ in CURVE_SLOTS):
         return head   # the built-in curves: the scalar layout alone
-    scale = {"conductivity_e": cell.arrhenius_factor("conductivity_e"),
-             "diffusivity_e": cell.arrhenius_factor("diffusivity_e_m2_s"),
-             "diffusivity_neg": cell.arrhenius_factor("diffusivity_neg_m2_s"),
-             "diffusivity_pos": cell.arrhenius_factor("diffusivity_pos_m2_s")}
+    # a property's table carries the factor of its scalar (diffusivity_e -> diffusivity_e_m2_s)
+    scale = {name: cell.arrhenius_factor(next(p for p in scaled if p == name or p == f"{name}_m2_s"))
+             for name, _, _ in CURVE_SLOTS if not name.startswith("ocp")}
     tail = [getattr(cell, name).packed(scale.get(name, 1.0)) if getattr(cell, name) is not None
             else np.zeros(4) for name, _, _ in CURVE_SLOTS]
     return np.concatenate([head, *tail])
