@@ -26,12 +26,20 @@ def cache_dir() -> Path:
     return Path(os.environ.get("BATTCTL_CACHE", Path.home() / ".cache" / "battctl"))
 
 
+#: Field metadata of a dataclass field added after keys were published (shipped maps carry theirs):
+#: at its default the field is left out of the key, so the keys of existing results stay valid.
+OMIT_DEFAULT = {"cache_key": "omit_default"}
+
+
 def _feed(h, obj: Any) -> None:
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         h.update(f"dc:{type(obj).__module__}.{type(obj).__qualname__}(".encode())
         for f in dataclasses.fields(obj):
+            v = getattr(obj, f.name)
+            if f.metadata.get("cache_key") == "omit_default" and v == f.default:
+                continue
             h.update(f.name.encode() + b"=")
-            _feed(h, getattr(obj, f.name))
+            _feed(h, v)
         h.update(b")")
     elif callable(getattr(obj, "cache_token", None)):   # a tabulated curve (battctl.params.curves)
         h.update(b"tok:")

@@ -31,7 +31,7 @@ CORE_PARAMS = {
     "interp": "grids, values, nchan, points, mode, nthreads",
     "ida_check": "k1, k2, y0, y3_guess, tout, linsol, rtol, atol, max_steps",
     "have_klu": "",
-    "dfn_model": "params, mesh, window",
+    "dfn_model": "params, mesh, window, surface",
     "dfn_layout": "model",
     "dfn_residual": "model, y, yp, mode, value",
     "dfn_jacobian": "model, y, yp, cj, mode, value, floor, analytic",

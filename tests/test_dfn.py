@@ -275,6 +275,14 @@ def test_bad_input_raises_clear_errors():
         model.simulator(0.5).step(1.0, current_A=1.0, power_W=2.0)
     with pytest.raises(ValueError, match="current_A"):
         CC(float("nan"))
+    with pytest.raises(ValueError, match="surface: expected one of 'flux', 'extrapolate'"):
+        DFN(surface="linear")
+    with pytest.raises(ValueError, match="surface: 'extrapolate' needs at least 2 shells"):
+        DFN(surface="extrapolate", n_r_pos=1)
+    with pytest.raises(ValueError, match="surface: 'extrapolate' needs at least 2 shells"):   # the C check too
+        _core.dfn_model(model._packed, (3, 2, 3, 1, 3), (2.0, 3.6), 1)
+    with pytest.raises(ValueError, match="surface"):
+        _core.dfn_model(model._packed, model.mesh.astuple(), (2.0, 3.6), 2)
 
 
 def test_unreachable_inputs_give_limits_or_solver_error_with_partial():
@@ -375,9 +383,10 @@ def test_repeated_simulators_do_not_leak():
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0 < 20_000  # kB
 
 
+@pytest.mark.parametrize("surface", ["flux", "extrapolate"])
 @pytest.mark.parametrize("sei", [NO_SEI, SEI_RAMADASS2004])
-def test_analytic_jacobian_matches_finite_differences_of_the_c_residual(sei):
-    model = DFN(sei=sei, n_neg=4, n_sep=3, n_pos=4, n_r_neg=5, n_r_pos=4)
+def test_analytic_jacobian_matches_finite_differences_of_the_c_residual(sei, surface):
+    model = DFN(sei=sei, n_neg=4, n_sep=3, n_pos=4, n_r_neg=5, n_r_pos=4, surface=surface)
     p, mesh = model._model, model.mesh
     _, _, _, _, scales = _core.dfn_layout(p)
     rng = np.random.default_rng(11)
@@ -434,17 +443,36 @@ def test_agrees_with_pybamm_dfn_on_the_same_cell():
         from battctl.params.pybamm_export import pybamm_fv_discretisation, pybamm_parameters
 
         mesh = {"x_n": 10, "x_s": 10, "x_p": 10, "r_n": 10, "r_p": 10}
-        solver = pybamm.IDAKLUSolver(rtol=1e-7, atol=1e-9)
-        model = pybamm.lithium_ion.DFN()  # finite volumes in the particles too, as battctl (PyBaMM >= 26: Galerkin)
-        sim = pybamm.Simulation(model, parameter_values=pybamm_parameters(), var_pts=mesh, solver=solver,
-                                **pybamm_fv_discretisation(model))
         t = np.linspace(0.0, 3500.0, 351)
-        sol = sim.solve([0.0, 3500.0], t_interp=t)
-        v_pb = np.asarray(sol["Voltage [V]"].entries)
-    ours = DFN(sei=NO_SEI.replace(resistance_sei_ohm_m2=0.0), rtol=1e-7, atol=1e-9)
-    res = simulate(ours, CC(2.3, duration_s=3500.0), soc0=1.0, output_period_s=10.0)
-    dv = res.voltage_V - np.interp(res.time_s, np.asarray(sol.t), v_pb)
-    # same equations, same mesh sizes; the two codes differ only in details of the discretisation
-    # (particle-surface extrapolation, interface averaging): sub-mV on the plateau
-    assert np.sqrt(np.mean(dv ** 2)) < 1e-3
-    assert np.max(np.abs(dv)) < 5e-3
+        v_pb = {}
+        for harmonic in (False, True):
+            solver = pybamm.IDAKLUSolver(rtol=1e-7, atol=1e-9)
+            model = pybamm.lithium_ion.DFN()  # finite volumes in the particles too, as battctl (PyBaMM >= 26: Galerkin)
+            sim = pybamm.Simulation(model, parameter_values=pybamm_parameters(), var_pts=mesh, solver=solver,
+                                    **pybamm_fv_discretisation(model, harmonic))
+            sol = sim.solve([0.0, 3500.0], t_interp=t)
+            v_pb[harmonic] = (np.asarray(sol.t), np.asarray(sol["Voltage [V]"].entries))
+    dv = {}
+    for surface in ("flux", "extrapolate"):
+        ours = DFN(sei=NO_SEI.replace(resistance_sei_ohm_m2=0.0), rtol=1e-7, atol=1e-9, surface=surface)
+        res = simulate(ours, CC(2.3, duration_s=3500.0), soc0=1.0, output_period_s=10.0)
+        tp, vp = v_pb[surface == "extrapolate"]
+        dv[surface] = res.voltage_V - np.interp(res.time_s, tp, vp)
+    # same equations, same mesh sizes; each code on its own discretisation (they differ in the
+    # particle-surface concentration and the face coefficients): sub-mV on the plateau
+    assert np.sqrt(np.mean(dv["flux"] ** 2)) < 1e-3           # measured 0.062 mV
+    assert np.max(np.abs(dv["flux"])) < 5e-3                  # measured 0.40 mV
+    # with both details made equal the codes solve the same discretised equations: uV
+    assert np.sqrt(np.mean(dv["extrapolate"] ** 2)) < 1e-5    # measured 1.7 uV
+    assert np.max(np.abs(dv["extrapolate"])) < 2e-5           # measured 3.2 uV
+
+
+def test_both_surface_discretisations_converge_to_one_solution():
+    """The extrapolated surface (PyBaMM's) and the flux one (battctl's) are two first-order-apart
+    discretisations of the same boundary: their voltages approach each other as the shells refine."""
+    gaps = []
+    for nr in (4, 8, 16):
+        runs = [simulate(DFN(n_neg=6, n_sep=4, n_pos=6, n_r_neg=nr, n_r_pos=nr, surface=s, rtol=1e-7, atol=1e-9),
+                         CC(4.6, duration_s=1200.0), soc0=0.9, output_period_s=10.0) for s in ("flux", "extrapolate")]
+        gaps.append(np.sqrt(np.mean((runs[0].voltage_V - runs[1].voltage_V) ** 2)))
+    assert gaps[0] > 1.6 * gaps[1] > 1.6 ** 2 * gaps[2] > 0.0   # measured 0.108, 0.029, 0.0086 mV

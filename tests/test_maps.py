@@ -159,6 +159,28 @@ def test_shipped_maps_are_current():
         assert meta["variant"] == v
 
 
+def test_a_field_added_later_keeps_published_keys_at_its_default():
+    # DFNOptions.surface came after the shipped maps: at "flux" the key is the one without the field
+    import dataclasses
+
+    from battctl import cache
+    from battctl.cell import DFNOptions
+
+    @dataclasses.dataclass(frozen=True)
+    class Old:
+        a: int = 1
+
+    @dataclasses.dataclass(frozen=True)
+    class New:
+        a: int = 1
+        b: str = dataclasses.field(default="x", metadata=cache.OMIT_DEFAULT)
+
+    Old.__qualname__ = New.__qualname__ = "Same"
+    assert cache.key(New()) == cache.key(Old()) != cache.key(New(b="y"))
+    assert cache.key(DFNOptions()) != cache.key(DFNOptions(surface="extrapolate"))
+    assert cache.key(DFNOptions(surface="flux")) == cache.key(DFNOptions())
+
+
 @pytest.mark.slow
 def test_fresh_41x41_build_reproduces_the_shipped_map(tmp_path, monkeypatch):
     monkeypatch.setenv("BATTCTL_CACHE", str(tmp_path))

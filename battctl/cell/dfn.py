@@ -67,7 +67,8 @@ class DFN:
         self.options = options
         self.mesh: Mesh = options.mesh
         self._packed = pack(cell, sei)
-        self._model = _core.dfn_model(self._packed, self.mesh.astuple(), (cell.v_min_V, cell.v_max_V))
+        self._model = _core.dfn_model(self._packed, self.mesh.astuple(), (cell.v_min_V, cell.v_max_V),
+                                      options.codes()["surface"])
         n, mu, ml, diff_id, scales = _core.dfn_layout(self._model)
         self.layout = Layout(*self.mesh)
         if n != self.layout.n:
@@ -154,7 +155,10 @@ class DFN:
             rf = np.arange(nr + 1) * (R / nr)
             wts = (rf[1:] ** 3 - rf[:-1] ** 3) / R ** 3
             out[f"cs_avg_{which}_mol_m3"] = cs @ wts
-            out[f"cs_surf_{which}_mol_m3"] = cs[..., -1] - j1 * (R / nr) / (2 * a * F * D)
+            if self.options.surface == "extrapolate":   # the C kinetics' surface (DFNOptions.surface)
+                out[f"cs_surf_{which}_mol_m3"] = 1.5 * cs[..., -1] - 0.5 * cs[..., -2]
+            else:
+                out[f"cs_surf_{which}_mol_m3"] = cs[..., -1] - j1 * (R / nr) / (2 * a * F * D)
         out.update(ce_mol_m3=y[:, lay.ce], phi1_neg_V=phi1n, phi1_pos_V=y[:, lay.phi1("p")], phi2_V=phi2,
                    j_neg_A_m3=jn, j_pos_A_m3=y[:, lay.J("p")], j_sd_A_m3=jsd, film_thickness_m=delta)
         return out

@@ -12,6 +12,7 @@ from typing import Any, Iterator, Mapping
 
 from .. import _core
 from .._validate import as_float, as_positive_int
+from ..cache import OMIT_DEFAULT
 
 #: Most shells per particle the C model accepts.
 MAX_SHELLS = 200
@@ -117,6 +118,13 @@ class DFNOptions:
     max_steps : int
         Steps per segment (or per output interval on IDA) before a run fails; 0 is the default
         (500,000).
+    surface : {"flux", "extrapolate"}
+        The particle-surface concentration the kinetics see.  "flux" (default): the outer shell's
+        value plus the surface flux over its outer half shell, c_N - j dr / (2 a F D), exact for a
+        linear profile in the outer half shell.  "extrapolate": PyBaMM's finite-volume default,
+        the linear extrapolation c_N + (c_N - c_{N-1}) / 2 from the two outer shells' centres (at
+        rest it is the bulk value, and it lags a current step by a term first order in dr); for
+        comparisons with PyBaMM at equal discretisation (``docs/cell.md``).  Needs two shells.
     """
 
     mesh: Mesh = field(default_factory=Mesh)
@@ -127,9 +135,14 @@ class DFNOptions:
     integrator: str = "bdf"
     fallback: str = "ida"
     max_steps: int = 0
+    surface: str = field(default="flux", metadata=OMIT_DEFAULT)   # added later: keys at "flux" unchanged
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "mesh", Mesh.coerce(self.mesh))
+        _choice(self.surface, "surface", _core.DFN_SURFACES)
+        if self.surface == "extrapolate" and min(self.mesh.n_r_neg, self.mesh.n_r_pos) < 2:
+            raise ValueError(f"surface: 'extrapolate' needs at least 2 shells per particle, got "
+                             f"n_r_neg={self.mesh.n_r_neg}, n_r_pos={self.mesh.n_r_pos}")
         _choice(self.integrator, "integrator", _core.DFN_INTEGRATORS)
         _choice(self.fallback, "fallback", _core.DFN_FALLBACKS)
         _choice(self.jacobian, "jacobian", ("auto",) + _core.DFN_JACOBIANS)
@@ -191,7 +204,8 @@ class DFNOptions:
         return {"linear_solver": _core.DFN_LINEAR_SOLVERS.index(self.linear_solver_used),
                 "jacobian": _core.DFN_JACOBIANS.index(self.jacobian_used),
                 "integrator": _core.DFN_INTEGRATORS.index(self.integrator),
-                "fallback": _core.DFN_FALLBACKS.index(self.fallback)}
+                "fallback": _core.DFN_FALLBACKS.index(self.fallback),
+                "surface": _core.DFN_SURFACES.index(self.surface)}
 
 
 __all__ = ["Mesh", "DFNOptions", "MESH_FIELDS"]

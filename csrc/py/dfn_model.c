@@ -2,8 +2,9 @@
  * py/dfn_model.c -- the DFN model capsule and the functions of one model (battctl.cell.dfn is the
  * public API):
  *
- *   dfn_model(params, mesh, window) -> capsule   parameters in the order of DFN_PARAMS, mesh (nn, ns, np,
- *                                            nr_n, nr_p), the voltage window (v_min, v_max) [V];
+ *   dfn_model(params, mesh, window[, surface]) -> capsule   parameters in the order of DFN_PARAMS, mesh
+ *                                            (nn, ns, np, nr_n, nr_p), the voltage window (v_min, v_max)
+ *                                            [V], the surface-concentration code (DFN_SURFACES, default 0);
  *                                            validated and precomputed once
  *   dfn_layout(model) -> (n, mu, ml, diff_id, scales)
  *   dfn_residual(model, y, yp, mode, value) -> res
@@ -43,7 +44,9 @@ static PyObject *py_model(PyObject *module, PyObject *args)
     bc_arr par = BC_ARR("params", NPY_FLOAT64, 1, 1);
     PyObject *mesh;
     double vw[2];
-    if (!bc_parse(args, "O&O(dd)", "dfn_model", "params, mesh, window", bc_conv_array, &par, &mesh, &vw[0], &vw[1]))
+    bc_code surface = BC_CODE("surface", 0, BC_DFN_NSURFACE - 1);
+    if (!bc_parse(args, "O&O(dd)|O&", "dfn_model", "params, mesh, window, surface", bc_conv_array, &par, &mesh,
+                  &vw[0], &vw[1], bc_conv_code, &surface))
         return NULL;
     if (!(vw[0] > 0.0) || !(vw[1] > vw[0]) || !isfinite(vw[1])) {
         bc_arr_release(&par);
@@ -87,6 +90,12 @@ static PyObject *py_model(PyObject *module, PyObject *args)
         free(m);
         return bc_raise(module, &err, NULL);
     }
+    if (surface.value == BC_DFN_SURFACE_EXTRAPOLATE && (nrn < 2 || nrp < 2)) {
+        free(m);
+        return bc_errorf(PyExc_ValueError, "surface: 'extrapolate' needs at least 2 shells per particle, got %d and %d",
+                         nrn, nrp);
+    }
+    m->surface = surface.value;
     m->v_window[0] = vw[0];
     m->v_window[1] = vw[1];
     PyObject *cap = PyCapsule_New(m, BC_DFN_MODEL_CAPSULE, model_destructor);
@@ -381,6 +390,7 @@ int bc_dfn_add_names(PyObject *module)
     for (int k = 0; k < BC_DFN_NLIM; ++k) terms[k + 1] = bc_dfn_limit_names[k];
     if (bc_add_names(module, "DFN_PARAMS", params, np) < 0 ||
         bc_add_names(module, "DFN_MODES", bc_dfn_mode_names, BC_DFN_NMODE) < 0 ||
+        bc_add_names(module, "DFN_SURFACES", bc_dfn_surface_names, BC_DFN_NSURFACE) < 0 ||
         bc_add_names(module, "DFN_CURVES", bc_dfn_curve_names, BC_DFN_NCURVE) < 0 ||
         PyModule_AddIntConstant(module, "DFN_CURVE_MAXN", BC_CURVE_MAXN) < 0 ||
         bc_add_names(module, "DFN_OUTPUTS", bc_dfn_output_names, BC_DFN_NOUT) < 0 ||
@@ -396,7 +406,7 @@ int bc_dfn_add_names(PyObject *module)
 }
 
 PyMethodDef bc_dfn_model_methods[] = {
-    { "dfn_model", py_model, METH_VARARGS, "dfn_model(params, mesh, (v_min, v_max)) -> capsule: a validated DFN model." },
+    { "dfn_model", py_model, METH_VARARGS, "dfn_model(params, mesh, (v_min, v_max)[, surface]) -> capsule: a validated DFN model." },
     { "dfn_layout", py_layout, METH_VARARGS, "dfn_layout(model) -> (n, mu, ml, diff_id, scales)." },
     { "dfn_residual", py_residual, METH_VARARGS, "dfn_residual(model, y, yp, mode, value) -> F(y, y')." },
     { "dfn_jacobian", py_jacobian, METH_VARARGS,

@@ -168,14 +168,16 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
             add(csc, val, iphi1, iphi1, rs1 * (sig / (0.5 * dx)) / dx, &bad);
         }
 
-        /* ---- kinetics: derivatives with respect to (cN, ce, phi1, phi2, J, delta) */
+        /* ---- kinetics: derivatives with respect to (cN, ce, phi1, phi2, J, delta, c_{N-1}) */
         int nr = r == 0 ? m->nr_n : m->nr_p;
         int64_t ics = bc_dfn_i_cs(m, ix, 0), icN = ics + nr - 1;
         double a = r == 0 ? p->a_n : p->a_p, cmax = r == 0 ? p->cmax_n : p->cmax_p;
         double kr = r == 0 ? p->k_n : p->k_p;
         double J = y[iJ], phi1 = y[iphi1], phi2 = y[iphi2];
-        enum { VN = 0, VCE, VP1, VP2, VJ, VD, NV };
-        int64_t col[NV] = { icN, ice, iphi1, iphi2, iJ, r == 0 ? bc_dfn_i_delta(m, ix) : -1 };
+        /* VM: the shell below the outer one, where the surface is extrapolated (model.h) */
+        const int extrap = m->surface == BC_DFN_SURFACE_EXTRAPOLATE && nr > 1;
+        enum { VN = 0, VCE, VP1, VP2, VJ, VD, VM, NV };
+        int64_t col[NV] = { icN, ice, iphi1, iphi2, iJ, r == 0 ? bc_dfn_i_delta(m, ix) : -1, extrap ? icN - 1 : -1 };
         double d_drop[NV] = { 0 }, d_jsd[NV] = { 0 }, d_j1[NV] = { 0 }, d_cs[NV] = { 0 }, d_eta[NV] = { 0 };
         double drop = 0.0, jsd = 0.0;
         if (r == 0) {
@@ -189,11 +191,14 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
             for (int q = 0; q < NV; ++q) d_jsd[q] = jsd * (-0.5 * f) * d_etasd[q];
         }
         double j1 = J - jsd, g = r == 0 ? m->csg_n : m->csg_p, dg = 0.0;
-        if (r == 0 ? m->tab_ds_n : m->tab_ds_p) g = bc_dfn_surf_gain(m, r == 0 ? 0 : 1, y[icN], &dg);
-        double csurf = y[icN] - j1 * g;
+        if (!extrap && (r == 0 ? m->tab_ds_n : m->tab_ds_p)) g = bc_dfn_surf_gain(m, r == 0 ? 0 : 1, y[icN], &dg);
+        double csurf = extrap ? y[icN] + 0.5 * (y[icN] - y[icN - 1]) : y[icN] - j1 * g;
         for (int q = 0; q < NV; ++q) {
             d_j1[q] = (q == VJ ? 1.0 : 0.0) - d_jsd[q];
-            d_cs[q] = (q == VN ? 1.0 - j1 * dg : 0.0) - g * d_j1[q];
+            if (extrap)
+                d_cs[q] = q == VN ? 1.5 : (q == VM ? -0.5 : 0.0);
+            else
+                d_cs[q] = (q == VN ? 1.0 - j1 * dg : 0.0) - g * d_j1[q];
         }
         double du;
         (void)bc_dfn_ocp(m, r == 0 ? 0 : 1, csurf / cmax, &du);

@@ -68,6 +68,15 @@ extern const char *const bc_dfn_curve_names[BC_DFN_NCURVE];
 enum { BC_DFN_MODES(BC_DFN_MODE_ENUM) BC_DFN_NMODE };
 extern const char *const bc_dfn_mode_names[BC_DFN_NMODE];
 
+/* The particle-surface concentration of the kinetics: the outer shell's value plus the boundary
+ * flux over its outer half (battctl's default), or PyBaMM's linear extrapolation from the two outer
+ * shells' centres, c_N + (c_N - c_{N-1}) / 2 on the uniform shells (needs two shells; for
+ * comparisons at equal discretisation). */
+#define BC_DFN_SURFACES(X) X(FLUX, "flux") X(EXTRAPOLATE, "extrapolate")
+#define BC_DFN_SURF_ENUM(id, name) BC_DFN_SURFACE_##id,
+enum { BC_DFN_SURFACES(BC_DFN_SURF_ENUM) BC_DFN_NSURFACE };
+extern const char *const bc_dfn_surface_names[BC_DFN_NSURFACE];
+
 /* Physical constants [SI]. */
 #define BC_FARADAY 96485.33212
 #define BC_RGAS 8.314462618
@@ -109,6 +118,7 @@ typedef struct bc_dfn_model {
     double inv_cmax_n, inv_cmax_p, inv_af;  /* 1/c1max; 1/(alpha F/RT) [V] */
     double rsei_a, film_a;   /* R_SEI / a_n, 1 / (kappa_P a_n): J R_film / a_n = J (rsei_a + film_a delta) */
     int tab_de, tab_ds_n, tab_ds_p;  /* concentration-dependent diffusivities (curves given) */
+    int surface;             /* BC_DFN_SURFACE_*: how the kinetics take the surface concentration */
     bc_curve cv[BC_DFN_NCURVE];      /* the material curves (kind NONE: built-in), last: large */
 } bc_dfn_model;
 

@@ -72,6 +72,7 @@ static const char *const bc_dfn_names[] = { BC_DFN_PARAMS(BC_DFN_NAME) };
 
 #define BC_DFN_MODE_NAME(id, name) name,
 const char *const bc_dfn_mode_names[BC_DFN_NMODE] = { BC_DFN_MODES(BC_DFN_MODE_NAME) };
+const char *const bc_dfn_surface_names[BC_DFN_NSURFACE] = { BC_DFN_SURFACES(BC_DFN_MODE_NAME) };
 #undef BC_DFN_MODE_NAME
 
 int bc_dfn_param_count(void) { return (int)(sizeof bc_dfn_names / sizeof bc_dfn_names[0]); }
@@ -217,7 +218,16 @@ typedef struct {
     int outside;  /* c1s not in (0, c1max) (or c2 <= 0): no exchange current defined */
 } bc_dfn_kin;
 
-static inline bc_dfn_kin kinetics(const bc_dfn_model *m, int electrode, double cs_last, double ce, double phi1,
+/* Surface concentration of a particle whose shells are cs[0 .. nr-1], at intercalation flux j1 (model.h). */
+static inline double surface_conc(const bc_dfn_model *m, int electrode, const double *cs, int nr, double j1)
+{
+    const double cs_last = cs[nr - 1];
+    if (m->surface == BC_DFN_SURFACE_EXTRAPOLATE) return cs_last + 0.5 * (cs_last - cs[nr - 2]);
+    const int tab = electrode == 0 ? m->tab_ds_n : m->tab_ds_p;
+    return cs_last - j1 * (tab ? bc_dfn_surf_gain(m, electrode, cs_last, NULL) : (electrode == 0 ? m->csg_n : m->csg_p));
+}
+
+static inline bc_dfn_kin kinetics(const bc_dfn_model *m, int electrode, const double *cs, int nr, double ce, double phi1,
                                   double phi2, double J, double delta)
 {
     const bc_dfn_params *p = &m->p;
@@ -229,14 +239,14 @@ static inline bc_dfn_kin kinetics(const bc_dfn_model *m, int electrode, double c
         k.eta_sd = phi1 - phi2 - p->U_sref - drop;
         k.jsd = p->i0s > 0.0 ? -p->i0s * a * exp(-0.5 * m->F_RT * k.eta_sd) : 0.0;
         k.j1 = J - k.jsd;
-        k.csurf = cs_last - k.j1 * (m->tab_ds_n ? bc_dfn_surf_gain(m, 0, cs_last, NULL) : m->csg_n);
+        k.csurf = surface_conc(m, 0, cs, nr, k.j1);
         k.eta = phi1 - phi2 - bc_dfn_ocp(m, 0, k.csurf * m->inv_cmax_n, NULL) - drop;
     } else {
         a = p->a_p; cmax = p->cmax_p; kr = p->k_p;
         k.eta_sd = 0.0;
         k.jsd = 0.0;
         k.j1 = J;
-        k.csurf = cs_last - k.j1 * (m->tab_ds_p ? bc_dfn_surf_gain(m, 1, cs_last, NULL) : m->csg_p);
+        k.csurf = surface_conc(m, 1, cs, nr, k.j1);
         k.eta = phi1 - phi2 - bc_dfn_ocp(m, 1, k.csurf * m->inv_cmax_p, NULL);
     }
     double prod = ce * k.csurf * (cmax - k.csurf);
@@ -356,7 +366,7 @@ BC_INLINE int residual_body(const bc_dfn_model *m, const double *y, const double
         int nr = (r == 0) ? m->nr_n : m->nr_p;
         int64_t ics = bc_dfn_i_cs(m, ix, 0);
         double delta = (r == 0) ? y[bc_dfn_i_delta(m, ix)] : 0.0;
-        bc_dfn_kin k = kinetics(m, r == 0 ? 0 : 1, y[ics + nr - 1], ce, phi1, phi2, J, delta);
+        bc_dfn_kin k = kinetics(m, r == 0 ? 0 : 1, y + ics, nr, ce, phi1, phi2, J, delta);
         res[iJ] = k.res;
         bad |= k.outside;
         res[ics + nr - 1] = k.j1;  /* kept for the shells' loop below, which overwrites it */
@@ -485,6 +495,7 @@ void bc_dfn_pattern(const bc_dfn_model *m, void (*visit)(int64_t, int64_t, void 
         int64_t ics = bc_dfn_i_cs(m, ix, 0);
         int64_t local[5] = { ics + nr - 1, ice, iphi1, iphi2, iJ };
         for (int q = 0; q < 5; ++q) visit(iJ, local[q], ctx);
+        if (m->surface == BC_DFN_SURFACE_EXTRAPOLATE && nr > 1) visit(iJ, ics + nr - 2, ctx);
         if (r == 0) {
             int64_t id = bc_dfn_i_delta(m, ix);
             visit(iJ, id, ctx);
