@@ -3,8 +3,10 @@ DFN, at equal mesh (20 cells in every domain) and tolerance (:mod:`battctl.bench
 
 Measured here (PyBaMM 26.12): 1C discharge 2.15 mV RMS (max 27.7 mV, at t = 0), CC-CV charge 1.48 mV
 RMS in the CC phase and 2.1 % of C/50 RMS in the CV current, 0 and 45 degC 2.15 mV RMS, end times
-within 1 s.  The difference is the particle-surface extrapolation (see the module): it halves as the
-shells double, which the convergence test shows.
+within 1 s.  The difference is two details of the discretisation (see the module): mostly the
+particle-surface extrapolation, which halves as the shells double (the convergence test), and the
+face coefficients at the region interfaces.  With both made equal the 1C discharge agrees to 0.047 mV
+RMS (max 0.35 mV).
 """
 from __future__ import annotations
 
@@ -45,6 +47,22 @@ def test_the_difference_is_the_particle_mesh(chen, one_c):
     c20 = pc.compare(*one_c, "1c")
     assert c10.rms_mV > 1.8 * c20.rms_mV      # measured 5.29 -> 2.15 mV
     assert c10.max_mV > 1.6 * c20.max_mV      # measured 51.6 -> 27.7 mV (at t = 0)
+
+
+def test_at_equal_discretisation_the_codes_solve_the_same_equations(chen, one_c):
+    """The two discretisation details are the whole difference: with battctl's surface extrapolated as
+    PyBaMM's and PyBaMM's face coefficients harmonic as battctl's, the voltages agree to tens of uV;
+    each detail alone leaves part of the difference."""
+    pv, cell = chen
+    ours_x = pc.run_battctl(cell, "1c", surface="extrapolate")
+    both = pc.compare(ours_x, pc.run_pybamm(pv, "1c", cell, harmonic=True), "1c")
+    surface_only = pc.compare(ours_x, one_c[1], "1c")
+    default = pc.compare(*one_c, "1c")
+    assert both.rms_mV < 0.15 and both.max_mV < 1.0          # measured 0.047 mV, max 0.35 mV
+    assert abs(both.end_battctl_s - both.end_pybamm_s) < 0.5   # measured 0.0 s
+    assert surface_only.rms_mV > 5 * both.rms_mV              # measured 0.74 mV: the face coefficients
+    assert default.rms_mV > 2 * surface_only.rms_mV           # measured 2.15 mV: the surface, mostly
+    assert default.max_mV > 10 * surface_only.max_mV          # 27.7 against 1.03 mV: the step at t = 0
 
 
 def test_cccv_charge_agrees_with_pybamm(chen):

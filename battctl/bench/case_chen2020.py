@@ -3,8 +3,11 @@
 battctl solves :func:`battctl.params.from_pybamm` of the set, PyBaMM its own DFN on the set, at equal
 mesh (20 cells in every domain) and tolerances, no SEI and no film resistance on either side
 (:mod:`battctl.bench.pybamm_cells`, whose docstring says what differs: the particle-surface
-extrapolation).  Each case times one solve of the built model on both sides (set-up excluded: the DFN
-object; PyBaMM's build, discretisation and first solve) and prints the voltage agreement.
+extrapolation and the face coefficients).  Each case times one solve of the built model on both sides
+(set-up excluded: the DFN object; PyBaMM's build, discretisation and first solve) and prints the voltage
+agreement, and beside it the agreement at equal discretisation (battctl with
+``surface="extrapolate"``, PyBaMM with harmonic face coefficients; both solved once in the set-up,
+untimed).
 
 - ``chen_1c`` / ``chen_1c_tol4``: 1C (5 A) discharge from a full cell to 2.5 V, rtol 1e-6 / 1e-4.
 - ``chen_cccv``: C/2 charge to 4.2 V and a hold until C/50 from an empty cell (PyBaMM: an Experiment,
@@ -21,7 +24,7 @@ from .runner import Case
 PYBAMM_CHEN = "pybamm IDAKLU (Chen2020)"
 
 
-def _setup(kind: str, rtol=None, atol=None):
+def _setup(kind: str, rtol, atol, equal: dict):
     def setup() -> dict:
         import pybamm  # ImportError -> the runner reports "skipped" (the set's numbers come from PyBaMM)
 
@@ -30,6 +33,8 @@ def _setup(kind: str, rtol=None, atol=None):
 
         pv = pybamm.ParameterValues("Chen2020")
         cell = from_pybamm(pv, name="Chen2020")
+        equal["comparison"] = pc.compare(pc.run_battctl(cell, kind, rtol=rtol, atol=atol, surface="extrapolate"),
+                                         pc.run_pybamm(pv, kind, cell, rtol=rtol, atol=atol, harmonic=True), kind)
         return {"kind": kind, "ours": pc.battctl_solver(cell, kind, rtol=rtol, atol=atol),
                 "pybamm": pc.pybamm_solver(pv, kind, cell, rtol=rtol, atol=atol)}
     return setup
@@ -43,22 +48,33 @@ def _ref(inp: dict):
     return inp["pybamm"]()
 
 
-def _check(ours, refs) -> str:
-    from .pybamm_cells import compare
-
-    r = refs.get(PYBAMM_CHEN)
-    if r is None:
-        return "PyBaMM not run"
-    c = compare(ours, r, ours.kind)
-    line = (f"RMS dV {c.rms_mV:.2f} mV, max {c.max_mV:.1f} mV over [{c.window_s[0]:.0f}, {c.window_s[1]:.0f}] s; "
-            f"end battctl {c.end_battctl_s:.0f} s, PyBaMM {c.end_pybamm_s:.0f} s; PyBaMM set-up {r.setup_s:.1f} s")
+def _agreement(c) -> str:
+    line = (f"RMS dV {c.rms_mV:.2f} mV, max {c.max_mV:.2f} mV over [{c.window_s[0]:.0f}, {c.window_s[1]:.0f}] s; "
+            f"end battctl {c.end_battctl_s:.0f} s, PyBaMM {c.end_pybamm_s:.0f} s")
     if c.cv_current_rms_rel == c.cv_current_rms_rel:
-        line += f"; CV current RMS {100 * c.cv_current_rms_rel:.1f} % of C/50"
-    return line + (f"; {c.note}" if c.note else "") + " (same cell, two implementations)"
+        line += f"; CV current RMS {100 * c.cv_current_rms_rel:.2f} % of C/50"
+    return line + (f"; {c.note}" if c.note else "")
+
+
+def _checker(equal: dict):
+    def check(ours, refs) -> str:
+        from .pybamm_cells import compare
+
+        r = refs.get(PYBAMM_CHEN)
+        if r is None:
+            return "PyBaMM not run"
+        line = (f"{_agreement(compare(ours, r, ours.kind))}; PyBaMM set-up {r.setup_s:.1f} s (same cell, two "
+                f"implementations, each on its own discretisation)")
+        if "comparison" in equal:
+            line += (f"; at equal discretisation (battctl surface='extrapolate', PyBaMM harmonic faces): "
+                     f"{_agreement(equal['comparison'])}")
+        return line
+    return check
 
 
 def _make(name: str, description: str, kind: str, repeats: int, rtol=None, atol=None) -> Case:
-    return Case(name, description, _setup(kind, rtol, atol), _ours, {PYBAMM_CHEN: _ref}, _check,
+    equal: dict = {}   # filled by the set-up, read by the check
+    return Case(name, description, _setup(kind, rtol, atol, equal), _ours, {PYBAMM_CHEN: _ref}, _checker(equal),
                 target=">= 10x faster than PyBaMM IDAKLU at equal mesh and tolerance", repeats=repeats,
                 ref_repeats=repeats)
 

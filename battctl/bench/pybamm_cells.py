@@ -18,11 +18,14 @@ singular there instead: its BDF and then IDA take about 250 s of steps below 1e-
 
 The SEI side reaction is off and there is no film resistance on either side (:data:`NO_FILM`):
 PyBaMM's default DFN has neither.  Both codes use finite volumes on uniform meshes in the particles
-(:func:`battctl.params.pybamm_export.pybamm_fv_discretisation`).  They differ in one discretisation
-detail: PyBaMM extrapolates the particle-surface concentration from the last two shells, battctl adds
-the boundary flux over the outer half shell.  PyBaMM's value lags by a first-order term in dr (at
-t = 0 it is the bulk value), which gives the voltage difference just after a current step; it halves
-with each doubling of the shells (``tests/test_chen2020_validation.py``).  Needs PyBaMM.
+(:func:`battctl.params.pybamm_export.pybamm_fv_discretisation`).  They differ in two discretisation
+details.  PyBaMM extrapolates the particle-surface concentration from the last two shells, battctl adds
+the boundary flux over the outer half shell: PyBaMM's value lags by a first-order term in dr (at t = 0
+it is the bulk value), which gives most of the voltage difference, and it halves with each doubling
+of the shells.  At the region interfaces PyBaMM's face coefficients are arithmetic means, battctl's
+harmonic.  ``surface="extrapolate"`` (battctl) and ``harmonic=True`` (PyBaMM) make both equal, and the
+voltages then agree to tens of microvolts (``tests/test_chen2020_validation.py``, ``docs/cell.md``).
+Needs PyBaMM.
 """
 from __future__ import annotations
 
@@ -75,9 +78,10 @@ def drive(cell) -> np.ndarray:
 
 
 def battctl_solver(cell, kind: str, mesh: dict = MESH20, rtol: Optional[float] = None,
-                   atol: Optional[float] = None) -> Callable[[], Run]:
+                   atol: Optional[float] = None, surface: str = "flux") -> Callable[[], Run]:
     """battctl's run of ``kind`` on ``cell``, built (the DFN model) and returned as a call that solves
-    (see the module docstring; tolerances default to :data:`TOLERANCES`)."""
+    (see the module docstring; tolerances default to :data:`TOLERANCES`; ``surface`` is
+    :attr:`battctl.cell.DFNOptions.surface`, "extrapolate" for PyBaMM's discretisation of it)."""
     from ..cell.dfn import DFN, simulate
     from ..cell.experiment import CC, CV
 
@@ -85,7 +89,7 @@ def battctl_solver(cell, kind: str, mesh: dict = MESH20, rtol: Optional[float] =
     atol = TOLERANCES[kind][1] if atol is None else atol
     t0 = time.perf_counter()
     c = cell.replace(temperature_K=temperature_of(kind, cell.temperature_K))
-    model = DFN(c, NO_FILM, rtol=rtol, atol=atol, **mesh)
+    model = DFN(c, NO_FILM, rtol=rtol, atol=atol, surface=surface, **mesh)
     q = c.capacity_nominal_Ah
     setup = time.perf_counter() - t0
     if kind == "drive":
@@ -120,15 +124,18 @@ def battctl_solver(cell, kind: str, mesh: dict = MESH20, rtol: Optional[float] =
     return solve
 
 
-def run_battctl(cell, kind: str, mesh: dict = MESH20, rtol: Optional[float] = None, atol: Optional[float] = None) -> Run:
+def run_battctl(cell, kind: str, mesh: dict = MESH20, rtol: Optional[float] = None, atol: Optional[float] = None,
+                surface: str = "flux") -> Run:
     """battctl's run of ``kind`` on ``cell`` (:func:`battctl_solver`, built and solved once)."""
-    return battctl_solver(cell, kind, mesh, rtol, atol)()
+    return battctl_solver(cell, kind, mesh, rtol, atol, surface)()
 
 
 def pybamm_solver(parameter_values, kind: str, cell, mesh: dict = MESH20, rtol: Optional[float] = None,
-                  atol: Optional[float] = None) -> Callable[[], Run]:
+                  atol: Optional[float] = None, harmonic: bool = False) -> Callable[[], Run]:
     """PyBaMM's DFN on ``parameter_values`` for ``kind`` (IDAKLU, the same mesh and tolerances), built,
-    discretised and solved once (the set-up), returned as a call that solves the built model again."""
+    discretised and solved once (the set-up), returned as a call that solves the built model again.
+    ``harmonic``: battctl's face coefficients on the macroscale (:func:`~battctl.params.pybamm_export.
+    pybamm_fv_discretisation`)."""
     import pybamm
 
     from ..params.pybamm_export import pybamm_fv_discretisation
@@ -144,7 +151,7 @@ def pybamm_solver(parameter_values, kind: str, cell, mesh: dict = MESH20, rtol: 
     var_pts = {"x_n": mesh["n_neg"], "x_s": mesh["n_sep"], "x_p": mesh["n_pos"], "r_n": mesh["n_r_neg"],
                "r_p": mesh["n_r_pos"]}
     solver = pybamm.IDAKLUSolver(rtol=rtol, atol=atol)
-    kw = dict(var_pts=var_pts, solver=solver, **pybamm_fv_discretisation(model))
+    kw = dict(var_pts=var_pts, solver=solver, **pybamm_fv_discretisation(model, harmonic))
     prof = drive(cell)
     if kind == "cccv":   # an experiment: each solve re-runs its steps on the built models
         exp = pybamm.Experiment([f"Charge at {0.5 * q} A until {cell.v_max_V} V",
@@ -192,9 +199,9 @@ def pybamm_solver(parameter_values, kind: str, cell, mesh: dict = MESH20, rtol: 
 
 
 def run_pybamm(parameter_values, kind: str, cell, mesh: dict = MESH20, rtol: Optional[float] = None,
-               atol: Optional[float] = None) -> Run:
+               atol: Optional[float] = None, harmonic: bool = False) -> Run:
     """PyBaMM's run of ``kind`` (:func:`pybamm_solver`, built and solved once more)."""
-    return pybamm_solver(parameter_values, kind, cell, mesh, rtol, atol)()
+    return pybamm_solver(parameter_values, kind, cell, mesh, rtol, atol, harmonic)()
 
 
 @dataclass

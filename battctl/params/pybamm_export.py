@@ -120,7 +120,7 @@ def pybamm_parameters(cell=None):
     })
 
 
-def pybamm_fv_discretisation(model) -> dict:
+def pybamm_fv_discretisation(model, harmonic: bool = False) -> dict:
     """``submesh_types`` and ``spatial_methods`` for ``pybamm.Simulation``: battctl's discretisation.
 
     battctl discretises the particles by finite volumes on a uniform mesh; PyBaMM >= 26 defaults to
@@ -128,10 +128,20 @@ def pybamm_fv_discretisation(model) -> dict:
     ``Uniform1DSubMesh`` and ``FiniteVolume`` in every particle domain (the model's other defaults
     are kept); on older PyBaMM, whose particle default is already that, the result changes nothing.
 
+    Two details still differ at equal mesh.  At the faces of the electrolyte (and solid) fluxes,
+    battctl adds the two half cells' resistances (a harmonic mean of the effective coefficients,
+    which matters where the porosity jumps between regions); PyBaMM takes the arithmetic mean of the
+    nodes' values unless its macroscale ``FiniteVolume`` has ``"harmonic flux coefficients"``, which
+    ``harmonic=True`` sets.  The particle-surface concentration is the other
+    (:attr:`battctl.cell.DFNOptions.surface`, on battctl's side).  With both made equal the two codes
+    solve the same discretised equations (``docs/cell.md``).
+
     Parameters
     ----------
     model : pybamm.BaseBatteryModel
         The PyBaMM model the simulation discretises (its defaults are the starting point).
+    harmonic : bool
+        Harmonic face coefficients on the macroscale (battctl's); default PyBaMM's arithmetic ones.
 
     Returns
     -------
@@ -146,4 +156,6 @@ def pybamm_fv_discretisation(model) -> dict:
         if domain.endswith("particle"):  # "negative particle", "positive primary particle", ...
             submesh[domain] = pybamm.Uniform1DSubMesh
             methods[domain] = pybamm.FiniteVolume()
+    if harmonic:
+        methods["macroscale"] = pybamm.FiniteVolume({"harmonic flux coefficients": True})
     return {"submesh_types": submesh, "spatial_methods": methods}
