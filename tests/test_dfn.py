@@ -340,13 +340,21 @@ def test_coloured_sparse_jacobian_equals_column_by_column_differences():
 
 
 @pytest.mark.skipif(not _core.have_klu(), reason="this build has no KLU")
+@pytest.mark.parametrize("surface", ["flux", "extrapolate"])
 @pytest.mark.parametrize("integrator", INTEGRATORS)
-def test_klu_and_band_paths_give_the_same_discharge(integrator):
-    rk = simulate(DFN(linear_solver="klu", integrator=integrator, **COARSE), CC(4.6), soc0=0.9, n_out=50)
-    rb = simulate(DFN(linear_solver="band", integrator=integrator, **COARSE), CC(4.6), soc0=0.9, n_out=50)
+def test_klu_and_band_paths_give_the_same_discharge(integrator, surface):
+    rk = simulate(DFN(linear_solver="klu", integrator=integrator, surface=surface, **COARSE), CC(4.6), soc0=0.9,
+                  n_out=50)
+    rb = simulate(DFN(linear_solver="band", integrator=integrator, surface=surface, **COARSE), CC(4.6), soc0=0.9,
+                  n_out=50)
     assert rk.termination == rb.termination == ["voltage_min"]
     assert rk.time_s[-1] == pytest.approx(rb.time_s[-1], rel=1e-5)
     np.testing.assert_allclose(rk.voltage_V[:-1], rb.voltage_V[:-1], atol=2e-5)
+    if integrator == "bdf":
+        # the BDF's KLU path condenses the shells out (both surfaces), the band path solves the full
+        # matrix: an exact condensation takes the same steps and iterations (measured: 3e-12 V apart)
+        assert {k: rk.stats[k] for k in ("steps", "newton_iters")} == {k: rb.stats[k] for k in ("steps", "newton_iters")}
+        np.testing.assert_allclose(rk.voltage_V, rb.voltage_V, atol=1e-9)
 
 
 def test_step_solver_error_keeps_the_state_reached_and_simulator_recovers():

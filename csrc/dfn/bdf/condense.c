@@ -142,8 +142,10 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
                 }
                 prcount[pk + 1] += 1;
             } else {
-                /* A_RP only in the outer shell's column (the surface concentration) */
-                if (j != p->p0[part[j]] + p->pn[part[j]] - 1) { ok = 0; break; }
+                /* A_RP only in the outer shell's column (the surface concentration), or in the one
+                 * below it (a surface extrapolated from the two outer shells) */
+                const int64_t N = p->p0[part[j]] + p->pn[part[j]] - 1;
+                if (j != N && !(j == N - 1 && p->pn[part[j]] > 1)) { ok = 0; break; }
                 rpcount[part[j] + 1] += 1;
             }
         }
@@ -161,8 +163,10 @@ int bc_dfn_cplan_build(const bc_dfn_model *m, const bc_dfn_csc *csc, bc_dfn_cpla
         if (pk == 0 || p->pn[pk] != p->pn[pk - 1] || pk == m->nn) p->grp[p->ngrp++] = pk;  /* and per electrode */
     p->grp[p->ngrp] = p->npart;
     /* per particle, the CSC values of its shells' columns but the outer one (only block entries:
-     * A_RP sits in the outer shell's column) as one range from bstart; a run's blocks can be
-     * compared as ranges (of glen values) where their row patterns agree (gcmp) */
+     * A_RP sits in the outer shell's column; where the surface is extrapolated its entry in the
+     * column below is in the range too, and only makes the comparison stricter) as one range from
+     * bstart; a run's blocks can be compared as ranges (of glen values) where their row patterns
+     * agree (gcmp) */
     p->bstart = (int64_t *)malloc((size_t)(p->npart > 0 ? p->npart : 1) * sizeof(int64_t));
     p->glen = (int64_t *)malloc((size_t)(p->ngrp > 0 ? p->ngrp : 1) * sizeof(int64_t));
     p->gcmp = (int *)malloc((size_t)(p->ngrp > 0 ? p->ngrp : 1) * sizeof(int));
@@ -320,18 +324,19 @@ int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
     for (int k = 0; k < p->npart; ++k) {
         const int64_t a = p0[k];
         const int nk = p->pn[k];
-        /* A_PR = e_N c^T (N the outer shell): c by column slot; its Schur fill needs only
-         * (A_PP^-1 e_N)_N, which is the last inverse pivot td_N */
+        /* A_PR = e_N c^T (N the outer shell): c by column slot; its Schur fill needs z = A_PP^-1 e_N
+         * at the shells A_RP reads: z_N = td_N, the last inverse pivot, and z_{N-1} = -tu_{N-1} z_N */
         double *restrict cv = num->cv + (int64_t)k * C;
         memset(cv, 0, (size_t)C * sizeof(double));
         for (int64_t e = p->prent_ptr[k]; e < p->prent_ptr[k + 1]; ++e) cv[p->prent_slot[e]] += fv[p->prent_q[e]];
-        const double zN = td[a + nk - 1];
-        /* Schur fill: S[r, c_m] -= A_RP[r, N] zN c_m */
+        const int64_t N = a + nk - 1;
+        const double zN = td[N];
+        /* Schur fill: S[r, c_m] -= A_RP[r, i] z_i c_m */
         const int nc = p->ncol[k];
         for (int64_t e = p->rpent_ptr[k]; e < p->rpent_ptr[k + 1]; ++e) {
             double v = fv[p->rpent_q[e]];
             num->rpval[e] = v;
-            const double vz = v * zN;
+            const double vz = v * (p->rpent_shell[e] == N ? zN : -tu[N - 1] * zN);
             const int64_t *fill = p->rpent_fill + e * C;
             for (int s2 = 0; s2 < nc; ++s2) val[fill[s2]] -= vz * cv[s2];
         }
@@ -369,9 +374,16 @@ void bc_dfn_condense_rhs(const bc_dfn_cplan *p, bc_dfn_cnum *num, const double *
                 w[q] = (b[q] - tl[q] * w[q - 1]) * td[q];
             }
     }
-    for (int k = 0; k < p->npart; ++k)
-        for (int64_t e = p->rpent_ptr[k]; e < p->rpent_ptr[k + 1]; ++e)
-            bR[p->rpent_row[e]] -= num->rpval[e] * w[p->rpent_shell[e]];
+    /* A_RP A_PP^-1 b_P: the outer shell's entry is final after the forward sweep, the one below
+     * it takes one step of the back sweep */
+    const double *tu = num->tu;
+    for (int k = 0; k < p->npart; ++k) {
+        const int64_t N = p->p0[k] + p->pn[k] - 1;
+        for (int64_t e = p->rpent_ptr[k]; e < p->rpent_ptr[k + 1]; ++e) {
+            const int64_t i = p->rpent_shell[e];
+            bR[p->rpent_row[e]] -= num->rpval[e] * (i == N ? w[N] : w[i] - tu[i] * w[N]);
+        }
+    }
 }
 
 void bc_dfn_expand(const bc_dfn_cplan *p, const bc_dfn_cnum *num, const double *xR, double *x)

@@ -12,10 +12,12 @@
  *
  * with one Thomas solve per particle and KLU only on the R block (its pattern, plus the Schur
  * fill, fixed at set-up).  A_PR lives in the outer shell's row only (the surface flux: A_PR =
- * e_N c^T) and A_RP in its column only (the surface concentration), so the reduced right-hand side
- * needs only the last entry of A_PP^-1 b_P, which the forward Thomas sweep already gives; the
- * back sweep runs once, in the expansion, on b_P - e_N (c^T dR), whose forward sweep differs from
- * that of b_P in the last entry only.  The Schur fill needs (A_PP^-1 e_N)_N = 1 / the last pivot.
+ * e_N c^T) and A_RP in its column only (the surface concentration; with the surface extrapolated
+ * from two shells, DFNOptions.surface, in the column below it too), so the reduced right-hand side
+ * needs only the last entry of A_PP^-1 b_P, which the forward Thomas sweep already gives (and the
+ * one below, one back-sweep step from it); the back sweep runs once, in the expansion, on b_P -
+ * e_N (c^T dR), whose forward sweep differs from that of b_P in the last entry only.  The Schur
+ * fill needs (A_PP^-1 e_N)_N = 1 / the last pivot (and (A_PP^-1 e_N)_{N-1} = -u'_{N-1} / it).
  * The sweeps run over all particles of an electrode at once (the sweep of one particle is a chain
  * of dependent operations; interleaved, the chains overlap).  Where an electrode's particles have
  * equal blocks (constant diffusivity: checked on the values at each condensation) the block is

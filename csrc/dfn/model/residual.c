@@ -49,7 +49,8 @@
  *      interfaces, 2.6-2.7 and 2.15-2.16); phi1(0) = 0 through the half cell next to x = 0.
  *   r: nr uniform shells per particle; unknowns are shell averages; face fluxes
  *      D (c_{i+1} - c_i)/dr on the face areas; the outer face carries -J_1/(aF).  Surface
- *      concentration c1s = c_{nr-1} - J_1 dr / (2 a F D1) (half-shell extrapolation).
+ *      concentration c1s = c_{nr-1} - J_1 dr / (2 a F D1) (half-shell extrapolation), or with
+ *      DFNOptions.surface = "extrapolate" PyBaMM's c_{nr-1} + (c_{nr-1} - c_{nr-2}) / 2 (model.h).
  *   Residual rows: d/dt terms minus fluxes per unit volume (mol/m^3/s); kinetic rows
  *   eta - eta_BV(J_1) (V); film row (m/s); input row.  The current balances (A/m^3) are multiplied by
  *   dx^2/sigma_eff (solid) and dx^2/kappa_eff(ce0) (electrolyte), i.e. written in volts: with
