@@ -73,6 +73,15 @@ int bc_curve_init(bc_curve *c, int kind, int n, const double *x, const double *y
         if (fabs(h[k] - step) > 1e-12 * fabs(step) + 1e-15 * fabs(x[k])) c->uniform = 0;
     c->x0 = x[0];
     c->inv_h = 1.0 / step;
+    /* bucket b holds the points with b <= (xq - x0) bscale < b + 1; its first node is taken a millionth
+     * of a bucket to the left of its edge, so that rounding cannot skip one */
+    const double span = x[n - 1] - x[0];
+    c->bscale = BC_CURVE_NBUCKET / span;
+    for (int b = 0, k = 0; b <= BC_CURVE_NBUCKET; ++b) {
+        const double xb = x[0] + span * (((double)b - 1e-6) / BC_CURVE_NBUCKET);
+        while (k < n - 2 && x[k + 1] <= xb) ++k;
+        c->bucket[b] = k;
+    }
     c->scale = scale;
     c->clamp = clamp != 0;
     c->kind = kind;

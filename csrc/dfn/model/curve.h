@@ -13,6 +13,7 @@
 #include "core/status.h"
 
 #define BC_CURVE_MAXN 2049
+#define BC_CURVE_NBUCKET 1024   /* equal-width buckets over the table that narrow a bisection */
 /* kind: NONE = the slot's built-in closed form or constant; HERMITE: node derivatives given */
 enum { BC_CURVE_NONE = 0, BC_CURVE_PCHIP = 1, BC_CURVE_LINEAR = 2, BC_CURVE_HERMITE = 3 };
 
@@ -22,6 +23,8 @@ typedef struct bc_curve {
     int clamp;          /* beyond the table: 0 continue linearly, 1 hold the end value */
     double scale;
     double x0, inv_h;   /* uniform grids: first node and 1/step */
+    double bscale;      /* other grids: buckets per unit of x; bucket b's points lie in nodes */
+    int bucket[BC_CURVE_NBUCKET + 1];  /* [bucket[b], bucket[b + 1] + 2] (checked: else the whole table) */
     double x[BC_CURVE_MAXN], y[BC_CURVE_MAXN], d[BC_CURVE_MAXN];  /* nodes, scale*values, scale*slopes */
 } bc_curve;
 
@@ -46,8 +49,12 @@ static inline double bc_curve_eval(const bc_curve *c, double xq, double *dy)
         if (k > n - 2) k = n - 2;
         if (k < 0) k = 0;
     } else {
-        int lo = 0, hi = n - 1;
-        while (hi - lo > 1) {
+        int b = (int)((xq - c->x[0]) * c->bscale);
+        if (b > BC_CURVE_NBUCKET - 1) b = BC_CURVE_NBUCKET - 1;
+        int lo = c->bucket[b], hi = c->bucket[b + 1] + 2;
+        if (hi > n - 1) hi = n - 1;
+        if (!(c->x[lo] <= xq && xq < c->x[hi])) lo = 0, hi = n - 1;  /* rounding at a bucket edge */
+        while (hi - lo > 1) {  /* the one k with x[k] <= xq < x[k + 1], as over the whole table */
             int mid = (lo + hi) >> 1;
             if (c->x[mid] <= xq) lo = mid;
             else hi = mid;
