@@ -65,6 +65,20 @@ def test_at_equal_discretisation_the_codes_solve_the_same_equations(chen, one_c)
     assert default.max_mV > 10 * surface_only.max_mV          # 27.7 against 1.03 mV: the step at t = 0
 
 
+def test_3c_discharge_runs_through_electrolyte_depletion_to_the_cut_off(chen):
+    """At 3C the cathode electrolyte depletes from about 166 s in both codes.  Where the exchange
+    current nears a zero the kinetics row takes its current form (model.h), so battctl runs on to the
+    voltage cut-off, as PyBaMM does, instead of stopping with a singular row (542 s before)."""
+    pv, cell = chen
+    ours, ref = pc.run_battctl(cell, "3c"), pc.run_pybamm(pv, "3c", cell)
+    assert ours.V[-1] == pytest.approx(cell.v_min_V, abs=1e-6)            # the cut-off, not a SolverError
+    assert np.nanmin(ours.ce_min) < pc.DEPLETED_MOL_M3 and np.nanmin(ref.ce_min) < pc.DEPLETED_MOL_M3
+    assert np.nanmin(ours.ce_min) > -1e-3                               # depleted, not consumed below 0
+    assert ours.t[-1] == pytest.approx(ref.t[-1], rel=0.03)               # measured 545.1 s against 558.1 s
+    c = pc.compare(ours, ref, "3c")                                     # up to the depletion
+    assert c.rms_mV < 25.0                                              # measured 15.9 mV
+
+
 def test_cccv_charge_agrees_with_pybamm(chen):
     pv, cell = chen
     c = pc.compare(pc.run_battctl(cell, "cccv"), pc.run_pybamm(pv, "cccv", cell), "cccv")

@@ -412,6 +412,31 @@ def test_analytic_jacobian_matches_finite_differences_of_the_c_residual(sei, sur
 
 
 @pytest.mark.parametrize("sei", [NO_SEI, SEI_RAMADASS2004])
+def test_analytic_jacobian_in_the_depleted_and_saturated_bands(sei):
+    """Where the exchange current nears a zero (an electrolyte node below 0.2 mol/m^3 or beyond
+    empty, a particle surface within 1e-3 of full) the kinetics row takes its current form; its
+    analytic derivatives match differences of the C residual there too."""
+    model = DFN(sei=sei, n_neg=4, n_sep=3, n_pos=4, n_r_neg=5, n_r_pos=4)
+    p, lay = model._model, model.layout
+    _, _, _, _, scales = _core.dfn_layout(p)
+    y = model.rest_state(0.3, 2e-9)
+    ce, cs_p = lay.ce, lay.cs("p")
+    y[ce[-1]], y[ce[-2]], y[ce[1]] = 0.05, -0.3, 0.12            # cathode depleted, one anode node nearly
+    y[cs_p[0, -1]] = (1.0 - 2e-4) * A123_MOURA2011.conc_max_pos_mol_m3  # a cathode surface nearly full
+    rng = np.random.default_rng(3)
+    yp = 1e-4 * scales * rng.standard_normal(model.n_states)
+    floor = 1e-9 * np.abs(y) + 1e-9 * scales
+    floor[ce] = 1e-6           # increments that stay inside the bands
+    floor[model.layout.delta] = 1e-7 * 7.4e-3
+    assert np.all(np.isfinite(_core.dfn_residual(p, y, yp, 0, 2.3)))   # a state the raw row could not take
+    for mode, value in ((0, 2.3), (1, 3.3)):
+        exact, _ = _core.dfn_jacobian(p, y, yp, 37.0, mode, value, floor, True)
+        fd, _ = _core.dfn_jacobian(p, y, yp, 37.0, mode, value, floor, False)
+        row_scale = np.abs(fd).max(axis=1, keepdims=True)
+        assert np.all(np.abs(exact - fd) <= 2e-5 * row_scale)
+
+
+@pytest.mark.parametrize("sei", [NO_SEI, SEI_RAMADASS2004])
 def test_mass_diagonal_is_the_residuals_dependence_on_y_dot(sei):
     # the BDF refactorises M(c) = dF/dy + c dF/dy' at a new c from the stored dF/dy and this diagonal
     model = DFN(sei=sei, n_neg=4, n_sep=3, n_pos=4, n_r_neg=5, n_r_pos=4)

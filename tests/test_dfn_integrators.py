@@ -131,11 +131,17 @@ def test_analytic_bdf_starts_a_1c_discharge_from_a_full_cell_and_matches_fd():
 
 def test_analytic_jacobian_of_a_state_outside_the_domain_is_a_clear_error():
     model = DFN(**COARSE)
-    y = model.rest_state(0.5, 0.0)
-    y[model.layout.ce] = -1.0  # no electrolyte: the conductivity's derivative is not finite
     scales = _core.dfn_layout(model._model)[4]
+    y = model.rest_state(0.5, 0.0)
+    y[model.layout.ce[3]] = np.nan
     with pytest.raises(ValueError, match="not finite"):
         _core.dfn_jacobian(model._model, y, np.zeros_like(y), 1.0, 0, 2.3, 1e-8 * scales, True)
+    # no electrolyte at all is inside the model now: the kinetics rows take their current form there
+    # (model.h), and the coefficients see c_e held at 0.1 mol/m^3
+    y = model.rest_state(0.5, 0.0)
+    y[model.layout.ce] = -1.0
+    jac, _ = _core.dfn_jacobian(model._model, y, np.zeros_like(y), 1.0, 0, 2.3, 1e-8 * scales, True)
+    assert np.all(np.isfinite(jac))
 
 
 def test_integrator_option_is_validated():

@@ -9,12 +9,12 @@ regeneration pulses take an NMC cell above its 4.2 V cut-off), and the 1C discha
 isothermal DFN at that ambient temperature, with the set's own Arrhenius terms; battctl's cell at that
 ``temperature_K`` with the activation energies the importer found).
 
-``"3c"`` is kept out of the runner and the tests: Chen2020's cathode electrolyte depletes from about
-166 s at 3C in both codes.  Past that PyBaMM integrates on its regularised functions (it clamps c_e at
-10 mol/m^3 in kappa and D_e and at 0 in j0, and the logarithm's argument at 1e-15) to the cut-off at
-558 s.  battctl's kinetics row, eta - asinh(J / (2 a i0)) / (alpha F/RT) with i0 ~ c_e^0.5, turns
-singular there instead: its BDF and then IDA take about 250 s of steps below 1e-9 s and stop at
-542 s with a :class:`~battctl.SolverError`, whose partial result is kept.
+``"3c"``: Chen2020's cathode electrolyte depletes from about 166 s at 3C in both codes.  PyBaMM
+integrates on its regularised functions (it clamps c_e at 10 mol/m^3 in kappa and D_e and at 0 in j0)
+to the cut-off at 558 s.  battctl's tables hold kappa and D_e at their 10 mol/m^3 values too, and where
+the exchange current nears a zero (c_e below 0.2 mol/m^3, a surface within 1e-3 of full or empty) its
+kinetics row takes the current form, which stays regular as i0 goes to 0 (``csrc/dfn/model/model.h``):
+it reaches the cut-off at 545 s (``tests/test_chen2020_validation.py``; ``docs/cell.md`` on the 13 s).
 
 The SEI side reaction is off and there is no film resistance on either side (:data:`NO_FILM`):
 PyBaMM's default DFN has neither.  Both codes use finite volumes on uniform meshes in the particles

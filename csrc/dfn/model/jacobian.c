@@ -104,12 +104,17 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
             int lo = side > 0 ? ix : jx, hi = side > 0 ? jx : ix;
             int rlo = bc_dfn_region(m, lo), rhi = bc_dfn_region(m, hi);
             double clo = y[bc_dfn_i_ce(m, lo)], chi = y[bc_dfn_i_ce(m, hi)];
+            /* the coefficients and ln c_e see the regularised concentration (model.h) */
+            double dslo, dshi;
+            const double slo = bc_dfn_ce_reg(clo, &dslo), shi = bc_dfn_ce_reg(chi, &dshi);
             double dxlo = region_dx(m, rlo), dxhi = region_dx(m, rhi);
             /* concentration flux (chi - clo) / (h_lo + h_hi), h = 0.5 dx / (D2(c) eps2^b); the row holds
              * -(flux_right - flux_left) / dx, i.e. -side * flux / dx */
             double hlo = m->hd[rlo], hhi = m->hd[rhi], dhlo = 0.0, dhhi = 0.0;
             if (m->tab_de) {
-                double dDlo, dDhi, Dlo = bc_dfn_diff_e(m, clo, &dDlo), Dhi = bc_dfn_diff_e(m, chi, &dDhi);
+                double dDlo, dDhi, Dlo = bc_dfn_diff_e(m, slo, &dDlo), Dhi = bc_dfn_diff_e(m, shi, &dDhi);
+                dDlo *= dslo;
+                dDhi *= dshi;
                 hlo = 0.5 * dxlo / (Dlo * m->epsb[rlo]);
                 hhi = 0.5 * dxhi / (Dhi * m->epsb[rhi]);
                 dhlo = -hlo * dDlo / Dlo;
@@ -127,14 +132,16 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
                 add(csc, val, ice, bc_dfn_i_ce(m, hi), cs_ * dflux_hi, &bad);
             }
             double dklo, dkhi;
-            double klo = bc_dfn_kappa(m, clo, &dklo) * m->epsb[rlo], khi = bc_dfn_kappa(m, chi, &dkhi) * m->epsb[rhi];
+            double klo = bc_dfn_kappa(m, slo, &dklo) * m->epsb[rlo], khi = bc_dfn_kappa(m, shi, &dkhi) * m->epsb[rhi];
+            dklo *= dslo;
+            dkhi *= dshi;
             double Re = 0.5 * dxlo / klo + 0.5 * dxhi / khi;
-            double num = -(y[bc_dfn_i_phi2(m, hi)] - y[bc_dfn_i_phi2(m, lo)]) + m->gamma_D * (log(chi) - log(clo));
+            double num = -(y[bc_dfn_i_phi2(m, hi)] - y[bc_dfn_i_phi2(m, lo)]) + m->gamma_D * (log(shi) - log(slo));
             double dRe_dclo = -0.5 * dxlo / (klo * klo) * dklo * m->epsb[rlo];
             double dRe_dchi = -0.5 * dxhi / (khi * khi) * dkhi * m->epsb[rhi];
             double di_dphilo = 1.0 / Re, di_dphihi = -1.0 / Re;
-            double di_dclo = -m->gamma_D / (clo * Re) - num / (Re * Re) * dRe_dclo;
-            double di_dchi = m->gamma_D / (chi * Re) - num / (Re * Re) * dRe_dchi;
+            double di_dclo = -m->gamma_D * dslo / (slo * Re) - num / (Re * Re) * dRe_dclo;
+            double di_dchi = m->gamma_D * dshi / (shi * Re) - num / (Re * Re) * dRe_dchi;
             /* row: (i_right - i_left)/dx * rs: the face is i_right when side > 0 */
             double sgn = (side > 0 ? 1.0 : -1.0) * m->rs_phi2[r] / dx;
             int64_t plo = bc_dfn_i_phi2(m, lo), phi = bc_dfn_i_phi2(m, hi);
@@ -201,27 +208,48 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
                 d_cs[q] = (q == VN ? 1.0 - j1 * dg : 0.0) - g * d_j1[q];
         }
         double du;
-        (void)bc_dfn_ocp(m, r == 0 ? 0 : 1, csurf / cmax, &du);
+        const double U = bc_dfn_ocp(m, r == 0 ? 0 : 1, csurf / cmax, &du);
         du /= cmax;
         for (int q = 0; q < NV; ++q)
             d_eta[q] = (q == VP1 ? 1.0 : 0.0) - (q == VP2 ? 1.0 : 0.0) - du * d_cs[q] - d_drop[q];
-        double prod = ce * csurf * (cmax - csurf);
-        double i0 = 0.0, di0_dprod = 0.0;
-        if (prod > 0.0) {
-            i0 = kr * pow(prod, al);
-            di0_dprod = al * i0 / prod;
-        }
-        /* row eta - asinh(u) / (al f), u = j1 / (2 a i0); outside the domain (residual.c) */
-        if (!(i0 > 0.0)) {
-            bad |= 1;
-            continue;
-        }
-        double u = j1 / (2.0 * a * i0), w = 1.0 / (al * f * sqrt(1.0 + u * u));
-        for (int q = 0; q < NV; ++q) {
-            if (col[q] < 0) continue;
-            double dprod = (q == VCE ? csurf * (cmax - csurf) : 0.0) + ce * (cmax - 2.0 * csurf) * d_cs[q];
-            double du_q = (d_j1[q] - u * 2.0 * a * di0_dprod * dprod) / (2.0 * a * i0);
-            add(csc, val, iJ, col[q], d_eta[q] - w * du_q, &bad);
+        const double e_cs = BC_DFN_CS_BAND * cmax * cmax, cs_part = csurf * (cmax - csurf);
+        if (ce < 2.0 * BC_DFN_CE_EPS || cs_part < 2.0 * e_cs) {
+            /* near a zero of i0: the row g (2 a i0 sinh(x) - j1), x = al f eta clipped (residual.c) */
+            double dsce, dscs;
+            const double sce = bc_dfn_smooth_pos(ce, BC_DFN_CE_EPS, &dsce), scs = bc_dfn_smooth_pos(cs_part, e_cs, &dscs);
+            const double prod = sce * scs;
+            double i0 = 0.0, di0_dprod = 0.0;
+            if (prod > 0.0) {
+                i0 = kr * pow(prod, al);
+                di0_dprod = al * i0 / prod;
+            }
+            const double gj = r == 0 ? m->jform_n : m->jform_p, eta = phi1 - phi2 - U - drop, x = eta / m->inv_af;
+            const double xc = fmin(fmax(x, -BC_DFN_SINH_MAX), BC_DFN_SINH_MAX), S = sinh(xc);
+            const double dS = xc == x ? cosh(x) / m->inv_af : 0.0;   /* d sinh(x) / d eta */
+            for (int q = 0; q < NV; ++q) {
+                if (col[q] < 0) continue;
+                double dprod = (q == VCE ? scs * dsce : 0.0) + sce * dscs * (cmax - 2.0 * csurf) * d_cs[q];
+                add(csc, val, iJ, col[q], gj * (2.0 * a * (di0_dprod * dprod * S + i0 * dS * d_eta[q]) - d_j1[q]), &bad);
+            }
+        } else {
+            double prod = ce * csurf * (cmax - csurf);
+            double i0 = 0.0, di0_dprod = 0.0;
+            if (prod > 0.0) {
+                i0 = kr * pow(prod, al);
+                di0_dprod = al * i0 / prod;
+            }
+            /* row eta - asinh(u) / (al f), u = j1 / (2 a i0); outside the domain (residual.c) */
+            if (!(i0 > 0.0)) {
+                bad |= 1;
+                continue;
+            }
+            double u = j1 / (2.0 * a * i0), w = 1.0 / (al * f * sqrt(1.0 + u * u));
+            for (int q = 0; q < NV; ++q) {
+                if (col[q] < 0) continue;
+                double dprod = (q == VCE ? csurf * (cmax - csurf) : 0.0) + ce * (cmax - 2.0 * csurf) * d_cs[q];
+                double du_q = (d_j1[q] - u * 2.0 * a * di0_dprod * dprod) / (2.0 * a * i0);
+                add(csc, val, iJ, col[q], d_eta[q] - w * du_q, &bad);
+            }
         }
 
         /* ---- shells */

@@ -119,8 +119,37 @@ typedef struct bc_dfn_model {
     double rsei_a, film_a;   /* R_SEI / a_n, 1 / (kappa_P a_n): J R_film / a_n = J (rsei_a + film_a delta) */
     int tab_de, tab_ds_n, tab_ds_p;  /* concentration-dependent diffusivities (curves given) */
     int surface;             /* BC_DFN_SURFACE_*: how the kinetics take the surface concentration */
+    double jform_n, jform_p; /* current-form kinetics row (depleted electrolyte): 1/(alpha F/RT J_1C) [V m^3/A] */
     bc_curve cv[BC_DFN_NCURVE];      /* the material curves (kind NONE: built-in), last: large */
 } bc_dfn_model;
+
+/* The electrolyte concentration the coefficients, ln c_e and the exchange current see: c_e itself
+ * down to 2 eps, then eps + c^2 / (4 eps) (C1), and eps at and below 0 (an electrolyte depleted at
+ * high rate: the raw functions turn singular there).  *ds = ds/dc. */
+#define BC_DFN_SINH_MAX 40.0  /* alpha f eta clipped there in the current-form row (sinh overflows) */
+#define BC_DFN_CE_EPS 0.1   /* [mol/m^3] */
+static inline double bc_dfn_ce_reg(double c, double *ds)
+{
+    if (c >= 2.0 * BC_DFN_CE_EPS) { *ds = 1.0; return c; }
+    if (!(c > 0.0)) { *ds = 0.0; return BC_DFN_CE_EPS; }
+    *ds = c / (2.0 * BC_DFN_CE_EPS);
+    return BC_DFN_CE_EPS + c * c / (4.0 * BC_DFN_CE_EPS);
+}
+
+/* x down to 2 e, then x^2/e - x^3/(4 e^2) (C1, to 0 at 0), and 0 at and below 0; *d = d/dx. */
+static inline double bc_dfn_smooth_pos(double x, double e, double *d)
+{
+    if (x >= 2.0 * e) { *d = 1.0; return x; }
+    if (!(x > 0.0)) { *d = 0.0; return 0.0; }
+    *d = 2.0 * x / e - 3.0 * x * x / (4.0 * e * e);
+    return x * x / e - x * x * x / (4.0 * e * e);
+}
+
+/* The exchange current's factors near their zeros: c_e below 2 BC_DFN_CE_EPS (an electrolyte depleted
+ * at high rate) and c1s (c1max - c1s) below 2 BC_DFN_CS_BAND c1max^2 (a surface filled or emptied)
+ * enter i0 through bc_dfn_smooth_pos, and there the kinetics row is written in the current form,
+ * which stays regular as i0 goes to 0 (residual.c); elsewhere both are the raw values. */
+#define BC_DFN_CS_BAND 5e-4
 
 /* Region of x-node m: 0 anode, 1 separator, 2 cathode. */
 static inline int bc_dfn_region(const bc_dfn_model *m, int ix)

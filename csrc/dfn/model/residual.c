@@ -32,8 +32,12 @@
  *          eta - RT/(alpha F) asinh(J_1 / (2 a i0)) = 0 [V]: the same equation, but Newton's
  *          linearisation of sinh overshoots after a current step (a 1C step on a rested full cell
  *          diverged and needed input continuation; in this form it converges directly, with fewer
- *          matrices over a whole discharge: benchmarks/README.md).
- *          A state with c1s outside (0, c1max) is outside the model's domain (residual status 1).
+ *          matrices over a whole discharge: benchmarks/README.md).  That form is singular where i0
+ *          goes to 0, so near a zero of i0 (c2 below 2 BC_DFN_CE_EPS, c1s (c1max - c1s) below
+ *          2 BC_DFN_CS_BAND c1max^2: a depleted electrolyte, a surface filling up at high rate) the
+ *          factors enter through bc_dfn_smooth_pos and the row is written as it stands,
+ *          (2 a i0 sinh(alpha F eta / RT) - J_1) / (alpha F/RT J_1C) [V] (model.h).
+ *          Elsewhere a state with c1s outside (0, c1max) is outside the model's domain (status 1).
  *   (2.18) eta_n = phi1 - phi2 - U_n(c1s/c1max) - J_n R_film / a_n,   eta_p = phi1 - phi2 - U_p(c1s/c1max)
  *   (2.23) R_film = R_SEI + delta / kappa_P
  *   (2.24) d delta/dt = -M_P J_sd / (a_n rho_P F)
@@ -66,6 +70,7 @@
 
 #include "core/compiler.h"
 #include "dfn/model/model.h"
+#include "dfn/model/kinetics.h"
 
 #define BC_DFN_NAME(name) #name,
 static const char *const bc_dfn_names[] = { BC_DFN_PARAMS(BC_DFN_NAME) };
@@ -187,6 +192,11 @@ int bc_dfn_model_init_curves(bc_dfn_model *m, const bc_dfn_params *p, const doub
     m->inv_cmax_n = 1.0 / p->cmax_n;
     m->inv_cmax_p = 1.0 / p->cmax_p;
     m->inv_af = 1.0 / (p->alpha * m->F_RT);
+    {   /* J_1C per electrode as bc_dfn_scales takes it */
+        const double i1c = p->eps1_n * p->L_n * p->area * p->cmax_n * BC_FARADAY / 3600.0;
+        m->jform_n = m->inv_af * p->area * p->L_n / i1c;
+        m->jform_p = m->inv_af * p->area * p->L_p / i1c;
+    }
     m->rsei_a = p->R_SEI / p->a_n;
     m->film_a = 1.0 / (p->kappa_P * p->a_n);
     for (int r = 0; r < 3; ++r) {
@@ -200,64 +210,6 @@ int bc_dfn_model_init_curves(bc_dfn_model *m, const bc_dfn_params *p, const doub
         m->inv_dx[r] = 1.0 / dx;
     }
     return BC_OK;
-}
-
-/* asinh(x): libm's below |x| = 0.5 (log1p-based; log(x + sqrt(x^2 + 1)) cancels there), the
- * logarithm itself above, where it is within a few ulp and about 3x cheaper than libm's asinh
- * (which is ~6 % of a 1C discharge, one call per electrode node and residual). */
-static inline double asinh_fast(double x)
-{
-    double ax = fabs(x), r;
-    if (ax < 0.5) return asinh(x);
-    r = ax < 1e150 ? log(ax + sqrt(ax * ax + 1.0)) : log(ax) + 0.69314718055994530942;
-    return x < 0.0 ? -r : r;
-}
-
-/* Anode kinetics at one node: side-reaction current and intercalation residual. */
-typedef struct {
-    double jsd, j1, csurf, eta, eta_sd, res;  /* res = eta - eta_BV(J_1) [V] */
-    int outside;  /* c1s not in (0, c1max) (or c2 <= 0): no exchange current defined */
-} bc_dfn_kin;
-
-/* Surface concentration of a particle whose shells are cs[0 .. nr-1], at intercalation flux j1 (model.h). */
-static inline double surface_conc(const bc_dfn_model *m, int electrode, const double *cs, int nr, double j1)
-{
-    const double cs_last = cs[nr - 1];
-    if (m->surface == BC_DFN_SURFACE_EXTRAPOLATE) return cs_last + 0.5 * (cs_last - cs[nr - 2]);
-    const int tab = electrode == 0 ? m->tab_ds_n : m->tab_ds_p;
-    return cs_last - j1 * (tab ? bc_dfn_surf_gain(m, electrode, cs_last, NULL) : (electrode == 0 ? m->csg_n : m->csg_p));
-}
-
-static inline bc_dfn_kin kinetics(const bc_dfn_model *m, int electrode, const double *cs, int nr, double ce, double phi1,
-                                  double phi2, double J, double delta)
-{
-    const bc_dfn_params *p = &m->p;
-    bc_dfn_kin k;
-    double a, cmax, kr;
-    if (electrode == 0) {
-        a = p->a_n; cmax = p->cmax_n; kr = p->k_n;
-        double drop = J * (m->rsei_a + m->film_a * delta);
-        k.eta_sd = phi1 - phi2 - p->U_sref - drop;
-        k.jsd = p->i0s > 0.0 ? -p->i0s * a * exp(-0.5 * m->F_RT * k.eta_sd) : 0.0;
-        k.j1 = J - k.jsd;
-        k.csurf = surface_conc(m, 0, cs, nr, k.j1);
-        k.eta = phi1 - phi2 - bc_dfn_ocp(m, 0, k.csurf * m->inv_cmax_n, NULL) - drop;
-    } else {
-        a = p->a_p; cmax = p->cmax_p; kr = p->k_p;
-        k.eta_sd = 0.0;
-        k.jsd = 0.0;
-        k.j1 = J;
-        k.csurf = surface_conc(m, 1, cs, nr, k.j1);
-        k.eta = phi1 - phi2 - bc_dfn_ocp(m, 1, k.csurf * m->inv_cmax_p, NULL);
-    }
-    double prod = ce * k.csurf * (cmax - k.csurf);
-    /* 2.17 solved for the overpotential (see the header); a surface beyond empty or full (only a
-     * Newton iterate gets there) is outside the model's domain: res is NaN and the caller cuts the
-     * step */
-    k.outside = !(prod > 0.0);
-    double i0 = k.outside ? 0.0 : kr * (p->alpha == 0.5 ? sqrt(prod) : pow(prod, p->alpha));
-    k.res = k.outside ? NAN : k.eta - asinh_fast(k.j1 / (2.0 * a * i0)) * m->inv_af;
-    return k;
 }
 
 double bc_dfn_voltage(const bc_dfn_model *m, const double *y)
@@ -309,10 +261,12 @@ BC_INLINE int residual_body(const bc_dfn_model *m, const double *y, const double
     /* kappa_eff and ln(ce) of the current node, carried to the next face */
     /* half-cell ionic resistance 0.5 dx / kappa_eff and ln(ce) of the current node, carried to the
      * next face (one division per node) */
-    double hk_here = 0.5 * m->dx_n / (bc_dfn_kappa(m, y[bc_dfn_i_ce(m, 0)], NULL) * epsb[0]);
-    double ln_here = log(y[bc_dfn_i_ce(m, 0)]);
+    double ds;
+    const double ce_0 = bc_dfn_ce_reg(y[bc_dfn_i_ce(m, 0)], &ds);
+    double hk_here = 0.5 * m->dx_n / (bc_dfn_kappa(m, ce_0, NULL) * epsb[0]);
+    double ln_here = log(ce_0);
     /* half-cell diffusion resistance of the current node (a concentration-dependent D2 only) */
-    double hd_here = m->tab_de ? 0.5 * m->dx_n / (bc_dfn_diff_e(m, y[bc_dfn_i_ce(m, 0)], NULL) * epsb[0]) : 0.0;
+    double hd_here = m->tab_de ? 0.5 * m->dx_n / (bc_dfn_diff_e(m, ce_0, NULL) * epsb[0]) : 0.0;
     const double a_t = (1.0 - p->t_plus) / BC_FARADAY, c_film = p->M_P / (p->a_n * p->rho_P * BC_FARADAY);
 
     /* Left-face fluxes carried from one node to the next (zero at x = 0). */
@@ -323,21 +277,22 @@ BC_INLINE int residual_body(const bc_dfn_model *m, const double *y, const double
         const double idx = m->inv_dx[r];
         int64_t ice = bc_dfn_i_ce(m, ix), iphi2 = bc_dfn_i_phi2(m, ix);
         double ce = y[ice], phi2 = y[iphi2];
-        if (!(ce > 0.0)) bad = 1;
+        if (!isfinite(ce)) bad = 1;
         double flux_c_right = 0.0, cur_e_right = 0.0;
         if (ix + 1 < nx) {
             int r2 = bc_dfn_region(m, ix + 1);
             double ce2 = y[bc_dfn_i_ce(m, ix + 1)], phi22 = y[bc_dfn_i_phi2(m, ix + 1)];
+            const double ce2_reg = bc_dfn_ce_reg(ce2, &ds);
             double resist_c;
             if (m->tab_de) {
-                double hd_next = 0.5 * region_dx(m, r2) / (bc_dfn_diff_e(m, ce2, NULL) * epsb[r2]);
+                double hd_next = 0.5 * region_dx(m, r2) / (bc_dfn_diff_e(m, ce2_reg, NULL) * epsb[r2]);
                 resist_c = hd_here + hd_next;
                 hd_here = hd_next;
             } else {
                 resist_c = m->hd[r] + m->hd[r2];
             }
             flux_c_right = (ce2 - ce) / resist_c;
-            double hk_next = 0.5 * region_dx(m, r2) / (bc_dfn_kappa(m, ce2, NULL) * epsb[r2]), ln_next = log(ce2);
+            double hk_next = 0.5 * region_dx(m, r2) / (bc_dfn_kappa(m, ce2_reg, NULL) * epsb[r2]), ln_next = log(ce2_reg);
             double resist_e = hk_here + hk_next;
             cur_e_right = (-(phi22 - phi2) + m->gamma_D * (ln_next - ln_here)) / resist_e;
             hk_here = hk_next;
