@@ -12,6 +12,7 @@
 /* Position of entry (row, col) in the CSC arrays (the pattern contains it by construction). */
 static inline sunindextype at(const bc_dfn_csc *csc, int64_t row, int64_t col)
 {
+    if (col < 0) return -1;   /* a local variable this node does not have */
     for (sunindextype k = csc->colptr[col]; k < csc->colptr[col + 1]; ++k)
         if (csc->rowval[k] == row) return k;
     return -1;
@@ -304,7 +305,7 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
             int64_t id = col[VD];
             double c = p->M_P / (p->a_n * p->rho_P * F);
             for (int q = 0; q < NV; ++q)
-                if (d_jsd[q] != 0.0) add(csc, val, id, col[q], c * d_jsd[q], &bad);
+                if (col[q] >= 0 && d_jsd[q] != 0.0) add(csc, val, id, col[q], c * d_jsd[q], &bad);
         }
     }
     /* ---- input row */
