@@ -24,7 +24,7 @@ static inline double asinh_fast(double x)
 /* Anode kinetics at one node: side-reaction current and intercalation residual. */
 typedef struct {
     double jsd, j1, csurf, eta, eta_sd, res;  /* res = eta - eta_BV(J_1) [V] */
-    int outside;  /* c1s not in (0, c1max) (or c2 <= 0): no exchange current defined */
+    int outside;  /* c1s not in (0, c1max) outside the bands (model.h): no exchange current defined */
 } bc_dfn_kin;
 
 /* Surface concentration of a particle whose shells are cs[0 .. nr-1], at intercalation flux j1 (model.h). */

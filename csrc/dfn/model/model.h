@@ -119,13 +119,14 @@ typedef struct bc_dfn_model {
     double rsei_a, film_a;   /* R_SEI / a_n, 1 / (kappa_P a_n): J R_film / a_n = J (rsei_a + film_a delta) */
     int tab_de, tab_ds_n, tab_ds_p;  /* concentration-dependent diffusivities (curves given) */
     int surface;             /* BC_DFN_SURFACE_*: how the kinetics take the surface concentration */
-    double jform_n, jform_p; /* current-form kinetics row (depleted electrolyte): 1/(alpha F/RT J_1C) [V m^3/A] */
+    double jform_n, jform_p; /* current-form kinetics row (near a zero of i0): 1/(alpha F/RT J_1C) [V m^3/A] */
     bc_curve cv[BC_DFN_NCURVE];      /* the material curves (kind NONE: built-in), last: large */
 } bc_dfn_model;
 
-/* The electrolyte concentration the coefficients, ln c_e and the exchange current see: c_e itself
- * down to 2 eps, then eps + c^2 / (4 eps) (C1), and eps at and below 0 (an electrolyte depleted at
- * high rate: the raw functions turn singular there).  *ds = ds/dc. */
+/* The electrolyte concentration the conductivity, the diffusivity and ln c_e see: c_e itself down
+ * to 2 eps, then eps + c^2 / (4 eps) (C1), and eps at and below 0 (an electrolyte depleted at high
+ * rate: the raw functions turn singular there; the widths do not decide results, docs/cell.md).
+ * *ds = ds/dc. */
 #define BC_DFN_SINH_MAX 40.0  /* alpha f eta clipped there in the current-form row (sinh overflows) */
 #define BC_DFN_CE_EPS 0.1   /* [mol/m^3] */
 static inline double bc_dfn_ce_reg(double c, double *ds)
