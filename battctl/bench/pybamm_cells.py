@@ -115,7 +115,7 @@ def battctl_solver(cell, kind: str, mesh: dict = MESH20, rtol: Optional[float] =
         t1 = time.perf_counter()
         try:
             r = simulate(model, steps, soc0=soc0, n_out=1500, fields=kind == "3c")   # 3C: for the depletion
-        except SolverError as exc:   # 3C: the solver stops in the depleted electrolyte; keep what it computed
+        except SolverError as exc:   # 3C: should a solve stop past the depletion, keep what it computed
             if kind != "3c" or exc.partial is None:
                 raise
             r = exc.partial
