@@ -201,19 +201,26 @@ static void check_domain(void)
     double *y = dalloc(m.n), *yp = dalloc(m.n), *res = dalloc(m.n);
     bc_dfn_rest_state(&m, 0.5, NULL, y, yp);
     CHECK_EQ_INT(bc_dfn_residual(&m, y, yp, BC_DFN_CURRENT, 0.0, res), 0);
-    y[bc_dfn_i_ce(&m, m.nn)] = 0.0;   /* no electrolyte in the separator */
-    CHECK_EQ_INT(bc_dfn_residual(&m, y, yp, BC_DFN_CURRENT, 0.0, res), 1);
-    y[bc_dfn_i_ce(&m, m.nn)] = -1.0;
+    /* no electrolyte, or less than none, in the separator and in an electrode: inside the model
+     * (model.h: the coefficients see c_e held at eps, the kinetics row takes its current form) */
+    y[bc_dfn_i_ce(&m, m.nn)] = 0.0;
+    y[bc_dfn_i_ce(&m, m.nx - 1)] = -1.0;
+    CHECK_EQ_INT(bc_dfn_residual(&m, y, yp, BC_DFN_CURRENT, 0.0, res), 0);
+    for (int64_t i = 0; i < m.n; ++i) CHECK(isfinite(res[i]));
+    /* at rest (J = 0) with i0 = 0 the current-form row is J_1 (scaled): 0 in the cathode */
+    CHECK(res[bc_dfn_i_J(&m, m.nx - 1)] == 0.0);
+    y[bc_dfn_i_ce(&m, m.nn)] = NAN;   /* not a state */
     CHECK_EQ_INT(bc_dfn_residual(&m, y, yp, BC_DFN_CURRENT, 0.0, res), 1);
     bc_dfn_rest_state(&m, 0.5, NULL, y, yp);
-    const int ixc = m.nx - 1;   /* a cathode particle fuller than full */
+    const int ixc = m.nx - 1;   /* a cathode particle fuller than full: i0 = 0 in the band, J_1 = 0 */
     y[bc_dfn_i_cs(&m, ixc, m.nr_p - 1)] = 1.01 * p.cmax_p;
-    CHECK_EQ_INT(bc_dfn_residual(&m, y, yp, BC_DFN_CURRENT, 0.0, res), 1);
-    CHECK(isnan(res[bc_dfn_i_J(&m, ixc)]));
+    CHECK_EQ_INT(bc_dfn_residual(&m, y, yp, BC_DFN_CURRENT, 0.0, res), 0);
+    CHECK(res[bc_dfn_i_J(&m, ixc)] == 0.0);
     bc_dfn_rest_state(&m, 0.5, NULL, y, yp);
     y[bc_dfn_i_cs(&m, 0, m.nr_n - 1)] = -1.0;   /* an anode particle emptier than empty */
-    CHECK_EQ_INT(bc_dfn_residual(&m, y, yp, BC_DFN_CURRENT, 0.0, res), 1);
-    CHECK(isnan(res[bc_dfn_i_J(&m, 0)]));
+    CHECK_EQ_INT(bc_dfn_residual(&m, y, yp, BC_DFN_CURRENT, 0.0, res), 0);
+    /* J = 0, so the row is -J_1 g = J_sd g: the side reaction's current (negative), scaled */
+    CHECK(isfinite(res[bc_dfn_i_J(&m, 0)]) && res[bc_dfn_i_J(&m, 0)] < 0.0);
     free(y);
     free(yp);
     free(res);
