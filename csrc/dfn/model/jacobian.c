@@ -213,8 +213,9 @@ int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, 
         du /= cmax;
         for (int q = 0; q < NV; ++q)
             d_eta[q] = (q == VP1 ? 1.0 : 0.0) - (q == VP2 ? 1.0 : 0.0) - du * d_cs[q] - d_drop[q];
-        const double e_cs = BC_DFN_CS_BAND * cmax * cmax, cs_part = csurf * (cmax - csurf);
-        if (ce < 2.0 * BC_DFN_CE_EPS || cs_part < 2.0 * e_cs) {
+        const double cs_part = csurf * (cmax - csurf);
+        if (bc_dfn_i0_band(ce, cs_part, cmax)) {
+            const double e_cs = BC_DFN_CS_BAND * cmax * cmax;
             /* near a zero of i0: the row g (2 a i0 sinh(x) - j1), x = al f eta clipped (residual.c) */
             double dsce, dscs;
             const double sce = bc_dfn_smooth_pos(ce, BC_DFN_CE_EPS, &dsce), scs = bc_dfn_smooth_pos(cs_part, e_cs, &dscs);

@@ -58,12 +58,12 @@ static inline bc_dfn_kin kinetics(const bc_dfn_model *m, int electrode, const do
         k.csurf = surface_conc(m, 1, cs, nr, k.j1);
         k.eta = phi1 - phi2 - bc_dfn_ocp(m, 1, k.csurf * m->inv_cmax_p, NULL);
     }
-    const double e_cs = BC_DFN_CS_BAND * cmax * cmax, cs_part = k.csurf * (cmax - k.csurf);
-    if (ce < 2.0 * BC_DFN_CE_EPS || cs_part < 2.0 * e_cs) {
+    const double cs_part = k.csurf * (cmax - k.csurf);
+    if (bc_dfn_i0_band(ce, cs_part, cmax)) {
         /* near a zero of i0 (model.h): 2.17 as it stands, J_1 = 2 a i0 sinh(alpha f eta), scaled to
          * volts, which stays regular as i0 goes to 0 */
-        double d;
-        const double prod = bc_dfn_smooth_pos(ce, BC_DFN_CE_EPS, &d) * bc_dfn_smooth_pos(cs_part, e_cs, &d);
+        const double prod = bc_dfn_smooth_pos(ce, BC_DFN_CE_EPS, NULL) *
+                            bc_dfn_smooth_pos(cs_part, BC_DFN_CS_BAND * cmax * cmax, NULL);
         const double i0 = prod > 0.0 ? kr * (p->alpha == 0.5 ? sqrt(prod) : pow(prod, p->alpha)) : 0.0;
         const double x = fmin(fmax(k.eta / m->inv_af, -BC_DFN_SINH_MAX), BC_DFN_SINH_MAX);
         k.outside = !isfinite(k.eta);

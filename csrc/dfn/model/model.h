@@ -131,18 +131,17 @@ typedef struct bc_dfn_model {
 #define BC_DFN_CE_EPS 0.1   /* [mol/m^3] */
 static inline double bc_dfn_ce_reg(double c, double *ds)
 {
-    if (c >= 2.0 * BC_DFN_CE_EPS) { *ds = 1.0; return c; }
-    if (!(c > 0.0)) { *ds = 0.0; return BC_DFN_CE_EPS; }
-    *ds = c / (2.0 * BC_DFN_CE_EPS);
-    return BC_DFN_CE_EPS + c * c / (4.0 * BC_DFN_CE_EPS);
+    const double e = BC_DFN_CE_EPS, s = c >= 2.0 * e ? 1.0 : (c > 0.0 ? c / (2.0 * e) : 0.0);
+    if (ds) *ds = s;
+    return c >= 2.0 * e ? c : (c > 0.0 ? e + c * c / (4.0 * e) : e);
 }
 
-/* x down to 2 e, then x^2/e - x^3/(4 e^2) (C1, to 0 at 0), and 0 at and below 0; *d = d/dx. */
+/* x down to 2 e, then x^2/e - x^3/(4 e^2) (C1, to 0 at 0), and 0 at and below 0; *d = d/dx (if d). */
 static inline double bc_dfn_smooth_pos(double x, double e, double *d)
 {
-    if (x >= 2.0 * e) { *d = 1.0; return x; }
-    if (!(x > 0.0)) { *d = 0.0; return 0.0; }
-    *d = 2.0 * x / e - 3.0 * x * x / (4.0 * e * e);
+    if (x >= 2.0 * e) { if (d) *d = 1.0; return x; }
+    if (!(x > 0.0)) { if (d) *d = 0.0; return 0.0; }
+    if (d) *d = 2.0 * x / e - 3.0 * x * x / (4.0 * e * e);
     return x * x / e - x * x * x / (4.0 * e * e);
 }
 
@@ -151,6 +150,12 @@ static inline double bc_dfn_smooth_pos(double x, double e, double *d)
  * enter i0 through bc_dfn_smooth_pos, and there the kinetics row is written in the current form,
  * which stays regular as i0 goes to 0 (residual.c); elsewhere both are the raw values. */
 #define BC_DFN_CS_BAND 5e-4
+
+/* Near a zero of i0 (the bands above): the residual and the Jacobian switch the row's form on it. */
+static inline int bc_dfn_i0_band(double ce, double cs_part, double cmax)
+{
+    return ce < 2.0 * BC_DFN_CE_EPS || cs_part < 2.0 * BC_DFN_CS_BAND * cmax * cmax;
+}
 
 /* Region of x-node m: 0 anode, 1 separator, 2 cathode. */
 static inline int bc_dfn_region(const bc_dfn_model *m, int ix)

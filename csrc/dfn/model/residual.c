@@ -122,6 +122,12 @@ static inline double sigma_eff(const bc_dfn_model *m, int r)
     return r == 0 ? m->p.sigma_n * pow(m->p.eps1_n, m->p.brug) : m->p.sigma_p * pow(m->p.eps1_p, m->p.brug);
 }
 
+/* 1C-like current [A]: the anode's capacity over one hour (the scale of currents and J) */
+static double current_1c(const bc_dfn_params *p)
+{
+    return p->eps1_n * p->L_n * p->area * p->cmax_n * BC_FARADAY / 3600.0;
+}
+
 int bc_dfn_model_init(bc_dfn_model *m, const bc_dfn_params *p, int nn, int ns, int np, int nr_n, int nr_p,
                       bc_err *err)
 {
@@ -192,11 +198,8 @@ int bc_dfn_model_init_curves(bc_dfn_model *m, const bc_dfn_params *p, const doub
     m->inv_cmax_n = 1.0 / p->cmax_n;
     m->inv_cmax_p = 1.0 / p->cmax_p;
     m->inv_af = 1.0 / (p->alpha * m->F_RT);
-    {   /* J_1C per electrode as bc_dfn_scales takes it */
-        const double i1c = p->eps1_n * p->L_n * p->area * p->cmax_n * BC_FARADAY / 3600.0;
-        m->jform_n = m->inv_af * p->area * p->L_n / i1c;
-        m->jform_p = m->inv_af * p->area * p->L_p / i1c;
-    }
+    m->jform_n = m->inv_af * p->area * p->L_n / current_1c(p);   /* 1 / (alpha f J_1C), J_1C as in the scales */
+    m->jform_p = m->inv_af * p->area * p->L_p / current_1c(p);
     m->rsei_a = p->R_SEI / p->a_n;
     m->film_a = 1.0 / (p->kappa_P * p->a_n);
     for (int r = 0; r < 3; ++r) {
@@ -261,8 +264,7 @@ BC_INLINE int residual_body(const bc_dfn_model *m, const double *y, const double
     /* kappa_eff and ln(ce) of the current node, carried to the next face */
     /* half-cell ionic resistance 0.5 dx / kappa_eff and ln(ce) of the current node, carried to the
      * next face (one division per node) */
-    double ds;
-    const double ce_0 = bc_dfn_ce_reg(y[bc_dfn_i_ce(m, 0)], &ds);
+    const double ce_0 = bc_dfn_ce_reg(y[bc_dfn_i_ce(m, 0)], NULL);
     double hk_here = 0.5 * m->dx_n / (bc_dfn_kappa(m, ce_0, NULL) * epsb[0]);
     double ln_here = log(ce_0);
     /* half-cell diffusion resistance of the current node (a concentration-dependent D2 only) */
@@ -282,7 +284,7 @@ BC_INLINE int residual_body(const bc_dfn_model *m, const double *y, const double
         if (ix + 1 < nx) {
             int r2 = bc_dfn_region(m, ix + 1);
             double ce2 = y[bc_dfn_i_ce(m, ix + 1)], phi22 = y[bc_dfn_i_phi2(m, ix + 1)];
-            const double ce2_reg = bc_dfn_ce_reg(ce2, &ds);
+            const double ce2_reg = bc_dfn_ce_reg(ce2, NULL);
             double resist_c;
             if (m->tab_de) {
                 double hd_next = 0.5 * region_dx(m, r2) / (bc_dfn_diff_e(m, ce2_reg, NULL) * epsb[r2]);
@@ -395,9 +397,7 @@ void bc_dfn_diff_id(const bc_dfn_model *m, double *id)
 void bc_dfn_scales(const bc_dfn_model *m, double *scale)
 {
     const bc_dfn_params *p = &m->p;
-    /* 1C-like current: the smaller electrode capacity over one hour */
-    double q_n = p->eps1_n * p->L_n * p->area * p->cmax_n * BC_FARADAY;
-    double i1c = q_n / 3600.0;
+    double i1c = current_1c(p);
     for (int ix = 0; ix < m->nx; ++ix) {
         int r = bc_dfn_region(m, ix);
         scale[bc_dfn_i_ce(m, ix)] = p->ce0;
