@@ -19,4 +19,16 @@
 #define BC_INLINE static inline
 #endif
 
+/*
+ * BC_HOT_CLONES builds a function three times on x86-64 Linux with GCC -- for x86-64-v4 (AVX-512),
+ * x86-64-v3 (AVX2) and the baseline -- and picks one at load time (ifunc), so the build flags stay
+ * portable.  Multiply-adds are not fused (ISO C mode turns contraction off): the wider vectors
+ * change no result, every clone computes the same bits.  Used on the DFN step's hot functions.
+ */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define BC_HOT_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define BC_HOT_CLONES
+#endif
+
 #endif /* BC_COMPILER_H */

@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/compiler.h"
 #include "dfn/bdf/condense.h"
 
 #define CMAXC 8  /* distinct R columns one particle's shells may touch */
@@ -269,6 +270,7 @@ nomem:
     return bc_fail(err, BC_ENOMEM, "cannot allocate the condensation plan");
 }
 
+BC_HOT_CLONES
 int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
 {
     const int C = p->maxc;
@@ -344,6 +346,7 @@ int bc_dfn_condense(const bc_dfn_cplan *p, const double *fv, bc_dfn_cnum *num)
     return 0;
 }
 
+BC_HOT_CLONES
 void bc_dfn_condense_rhs(const bc_dfn_cplan *p, bc_dfn_cnum *num, const double *b, double *bR)
 {
     const int64_t *rinv = p->rinv;
@@ -386,6 +389,7 @@ void bc_dfn_condense_rhs(const bc_dfn_cplan *p, bc_dfn_cnum *num, const double *
     }
 }
 
+BC_HOT_CLONES
 void bc_dfn_expand(const bc_dfn_cplan *p, const bc_dfn_cnum *num, const double *xR, double *x)
 {
     const int C = p->maxc;

@@ -13,6 +13,7 @@
 #include <sunlinsol/sunlinsol_klu.h>
 #endif
 
+#include "core/compiler.h"
 #include "dfn/bdf/linear.h"
 
 void bdf_lin_free(bdf_lin *L)
@@ -72,6 +73,7 @@ int bdf_lin_init(bdf_lin *L, const bc_dfn_problem *pb, const bc_dfn_cplan *plan,
 
 /* Row, then column equilibration of a CSC matrix in place (rs, cs: the factors applied; qs[q] their
  * product for entry q); with reuse, the products qs of the last call are applied instead. */
+BC_HOT_CLONES
 static void equilibrate(const sunindextype *colptr, const sunindextype *rowval, int64_t ncol, double *val,
                         double *rs, double *cs, double *qs, int reuse)
 {

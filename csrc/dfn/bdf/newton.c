@@ -8,6 +8,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "core/compiler.h"
 #include "dfn/bdf/impl.h"
 
 /* L factorised at c0 from the stored dF/dy: M = jsave + c0 dF/dy' (a constant diagonal).  reuse:
@@ -70,6 +71,7 @@ int bdf_refactor_at(bc_dfn_bdf *b, double c0)
  * and hsum).  0 converged, 1 not converged or residual failure (recoverable), -1 linear-solver
  * error.
  */
+BC_HOT_CLONES
 int bdf_newton(bc_dfn_bdf *b, bdf_lin *L, double c0, const double *hsum, double *y, int maxit, int strict)
 {
     const int64_t n = b->n;

@@ -5,6 +5,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "core/compiler.h"
 #include "dfn/bdf/impl.h"
 
 /* BDF error constants C_k (equal steps), k = 1..5. */
@@ -122,6 +123,7 @@ static int linear_failure(const bc_dfn_bdf *b, bc_err *err)
     return err->status;
 }
 
+BC_HOT_CLONES
 int bdf_step(bc_dfn_bdf *b, double tend, bc_err *err)
 {
     const int64_t n = b->n;

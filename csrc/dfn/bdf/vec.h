@@ -2,13 +2,16 @@
  * dfn/bdf/vec.h -- the BDF integrator's vector kernels over its history (step.c, bdf.c): weighted RMS norms,
  * Lagrange weights, and the linear combinations of history states that give the predictor, the
  * history part of y' and interpolated states.  Header-only: step.c instantiates the combinations
- * per number of nodes so that their loops unroll and vectorise.
+ * per number of nodes so that their loops unroll and vectorise; the combinations are forced inline, so
+ * that they take the instruction set of the step's clone (BC_HOT_CLONES).
  */
 #ifndef BC_DFN_BDF_VEC_H
 #define BC_DFN_BDF_VEC_H
 
 #include <math.h>
 #include <stdint.h>
+
+#include "core/compiler.h"
 
 #define BDF_VEC_MAXNODES 7  /* the most history states one combination reads */
 
@@ -93,7 +96,7 @@ static inline void lagrange_d0(const double *x, int m, double *d)
  * that the loop over j unrolls and the one over i vectorises (with m a run-time bound the history
  * passes were a sixth of a 1C discharge).  The sum runs in the order of j.
  */
-static inline void lincomb_m(int64_t n, const int m, double *const *v, const double *w, double *restrict out)
+BC_INLINE void lincomb_m(int64_t n, const int m, double *const *v, const double *w, double *restrict out)
 {
     const double *p[BDF_VEC_MAXNODES];
     for (int j = 0; j < m; ++j) p[j] = v[j];
@@ -108,7 +111,7 @@ static inline void lincomb_m(int64_t n, const int m, double *const *v, const dou
  * the loop with m as a run-time bound.  A default that read BDF_VEC_MAXNODES states for a smaller m
  * combined weights that were never set (benchmarks/README.md: that made orders 4 and 5 look
  * unstable; tests/c/test_bdf_vec.c checks every count). */
-static inline void lincomb(int64_t n, int m, double *const *v, const double *w, double *out)
+BC_INLINE void lincomb(int64_t n, int m, double *const *v, const double *w, double *out)
 {
     switch (m) {
     case 1: lincomb_m(n, 1, v, w, out); break;
@@ -127,7 +130,7 @@ static inline void lincomb(int64_t n, int m, double *const *v, const double *w, 
  * compile-time constant per instance, as lincomb; the order m - 2 predictor for the order decision
  * is a pass of its own: in this one its weights spilled the registers and kept the loop scalar).
  */
-static inline void predict_m(int64_t n, const int m, double *const *v, const double *w, const double *d,
+BC_INLINE void predict_m(int64_t n, const int m, double *const *v, const double *w, const double *d,
                              double *restrict ypred, double *restrict y, double *restrict hsum)
 {
     const double *p[BDF_VEC_MAXNODES];
@@ -146,7 +149,7 @@ static inline void predict_m(int64_t n, const int m, double *const *v, const dou
 }
 
 /* predict_m with m a run-time count 2 .. BDF_VEC_MAXNODES, dispatched as lincomb. */
-static inline void predict(int64_t n, int m, double *const *v, const double *w, const double *d,
+BC_INLINE void predict(int64_t n, int m, double *const *v, const double *w, const double *d,
                            double *restrict ypred, double *restrict y, double *restrict hsum)
 {
     switch (m) {

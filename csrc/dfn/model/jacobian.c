@@ -7,6 +7,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "core/compiler.h"
 #include "dfn/model/jac_sparse.h"
 
 /* Position of entry (row, col) in the CSC arrays (the pattern contains it by construction). */
@@ -82,6 +83,7 @@ int64_t bc_dfn_mass_diag(const bc_dfn_model *m, const bc_dfn_csc *csc, sunindext
     return mass_walk(m, csc, 0.0, NULL, pos, coef);
 }
 
+BC_HOT_CLONES
 int bc_dfn_jac_analytic(const bc_dfn_model *m, const bc_dfn_csc *csc, int mode, double value, double cj,
                         const double *y, double *val)
 {

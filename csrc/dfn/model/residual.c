@@ -369,12 +369,14 @@ BC_INLINE int residual_body(const bc_dfn_model *m, const double *y, const double
     return bad;
 }
 
+BC_HOT_CLONES
 int bc_dfn_residual(const bc_dfn_model *m, const double *y, const double *yp, int mode, double value,
                     double *res)
 {
     return residual_body(m, y, yp, 0.0, NULL, 0, mode, value, res);
 }
 
+BC_HOT_CLONES
 int bc_dfn_residual_h(const bc_dfn_model *m, const double *y, double c0, const double *hs, int mode, double value,
                       double *res)
 {
