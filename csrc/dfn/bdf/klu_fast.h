@@ -4,8 +4,15 @@
  * KLU's own solve divides by U's diagonal once per row, and those divisions are a chain of
  * dependent operations: on the DFN's condensed system (221 unknowns, one BTF block) the U solve
  * took twice the L solve.  Here the inverse diagonal is formed once per factorisation and the two
- * triangular solves are klu_solve's loops with a multiplication instead; the row and column
- * equilibration factors of bdf_linear.c are applied in the permutation passes.
+ * triangular solves multiply instead; the row and column equilibration factors of bdf_linear.c are
+ * applied in the permutation passes.
+ *
+ * The solves run by rows: each factorisation's L and U are copied into row-major form, so that an
+ * unknown is a sum of finished ones kept in a register, where KLU's column sweep stored every update
+ * and loaded it back for the next column (on a nearly banded matrix its elimination tree is a path,
+ * and that store-and-reload was the solve's chain).  Each row sums its terms in the order in which
+ * the column sweep applied them (L: ascending columns; U: descending), so the result is the same
+ * double as klu_solve's loops with the multiplication.
  *
  * The factors are read in KLU's documented-in-source layout (klu_internal.h: each column of L and U
  * packed in Numeric->LUbx as its row indices, then its values; unchanged since KLU 1.0).  It is
@@ -25,8 +32,12 @@ typedef struct bc_klu_fast {
     int ready;          /* the current factorisation is loaded */
     int64_t n;
     double *rud, *x;    /* inverse of U's diagonal; permuted work vector */
-    const sunindextype *P, *Q, *Lip, *Llen, *Uip, *Ulen;
-    const double *LU;
+    const sunindextype *P, *Q;
+    int32_t *lrp, *urp; /* row starts (n + 1) of the strict L and U parts; next: a work row */
+    int32_t *lci, *uci; /* their column indices, then values (capacity cap each) */
+    double *lv, *uv;
+    int32_t *next;
+    int64_t cap;
 } bc_klu_fast;
 
 /* 0 ok, -1 out of memory. */
@@ -34,7 +45,7 @@ int bc_klu_fast_alloc(bc_klu_fast *f, int64_t n);
 void bc_klu_fast_free(bc_klu_fast *f);
 
 /* After each successful SUNLinSolSetup of the KLU solver LS: load its factors (f->ready) if they
- * have the supported shape (one block, no KLU scaling, order n). */
+ * have the supported shape (one block, no KLU scaling, order n) and the row copy could be allocated. */
 void bc_klu_fast_load(bc_klu_fast *f, SUNLinearSolver LS);
 
 /* x = cs .* (A^-1 (rs .* b)) from the loaded factors; b and x of length n, not aliased. */
