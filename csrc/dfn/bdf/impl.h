@@ -80,7 +80,7 @@ static inline void bdf_set_ewt(const bc_dfn_bdf *b, const double *y)
 }
 
 /* out = polynomial through hist[0..m-1] evaluated at t. */
-static inline void bdf_interp(const bc_dfn_bdf *b, int m, double t, double *out)
+BC_INLINE void bdf_interp(const bc_dfn_bdf *b, int m, double t, double *out)
 {
     double w[BDF_NH];
     lagrange(b->th, m, t, w);

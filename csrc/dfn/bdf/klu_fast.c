@@ -22,7 +22,8 @@ int bc_klu_fast_alloc(bc_klu_fast *f, int64_t n)
     f->lrp = (int32_t *)malloc((m + 1) * sizeof(int32_t));
     f->urp = (int32_t *)malloc((m + 1) * sizeof(int32_t));
     f->next = (int32_t *)malloc((m + 1) * sizeof(int32_t));
-    if (!f->rud || !f->x || !f->lrp || !f->urp || !f->next) {
+    f->sig = (sunindextype *)malloc(6 * m * sizeof(sunindextype));
+    if (!f->rud || !f->x || !f->lrp || !f->urp || !f->next || !f->sig) {
         bc_klu_fast_free(f);
         return -1;
     }
@@ -35,9 +36,12 @@ static void free_rows(bc_klu_fast *f)
     free(f->uci);
     free(f->lv);
     free(f->uv);
-    f->lci = f->uci = NULL;
+    free(f->lmap);
+    free(f->umap);
+    f->lci = f->uci = f->lmap = f->umap = NULL;
     f->lv = f->uv = NULL;
     f->cap = 0;
+    f->sig_ok = 0;
 }
 
 void bc_klu_fast_free(bc_klu_fast *f)
@@ -48,6 +52,7 @@ void bc_klu_fast_free(bc_klu_fast *f)
     free(f->lrp);
     free(f->urp);
     free(f->next);
+    free(f->sig);
     memset(f, 0, sizeof *f);
 }
 
@@ -63,9 +68,10 @@ static inline void column(const double *LU, sunindextype ip, sunindextype len, c
 
 #ifdef BC_HAVE_KLU
 /* One strict triangle (len/ip per column) into rows rp/ci/v; the columns are visited in ascending
- * order (L) or descending (U), which is the order of each row's terms. */
+ * order (L) or descending (U), which is the order of each row's terms.  map[e] receives the row
+ * position of the e-th entry in that visiting order. */
 static void to_rows(bc_klu_fast *f, const double *LU, const sunindextype *ip, const sunindextype *len,
-                    int descending, int32_t *rp, int32_t *ci, double *v)
+                    int descending, int32_t *rp, int32_t *ci, double *v, int32_t *map)
 {
     const int64_t n = f->n;
     int32_t *next = f->next;
@@ -79,6 +85,7 @@ static void to_rows(bc_klu_fast *f, const double *LU, const sunindextype *ip, co
     rp[0] = 0;
     for (int64_t i = 0; i < n; ++i) rp[i + 1] = rp[i] + next[i + 1];
     for (int64_t i = 0; i < n; ++i) next[i] = rp[i];
+    int64_t e = 0;
     for (int64_t jj = 0; jj < n; ++jj) {
         const int64_t j = descending ? n - 1 - jj : jj;
         const sunindextype *idx;
@@ -88,8 +95,31 @@ static void to_rows(bc_klu_fast *f, const double *LU, const sunindextype *ip, co
             const int32_t q = next[idx[p]]++;
             ci[q] = (int32_t)j;
             v[q] = val[p];
+            map[2 * e] = q;
+            map[2 * e + 1] = (int32_t)idx[p];
+            ++e;
         }
     }
+}
+
+/* The values of a triangle whose rows were built by to_rows with the same column pointers; 0 done,
+ * 1 an entry's row is not the one the map was built for (the caller rebuilds). */
+static int refresh_rows(const bc_klu_fast *f, const double *LU, const sunindextype *ip, const sunindextype *len,
+                        int descending, const int32_t *map, double *v)
+{
+    const int64_t n = f->n;
+    int64_t e = 0;
+    for (int64_t jj = 0; jj < n; ++jj) {
+        const int64_t j = descending ? n - 1 - jj : jj;
+        const sunindextype *idx;
+        const double *val;
+        column(LU, ip[j], len[j], &idx, &val);
+        for (sunindextype p = 0; p < len[j]; ++p, ++e) {
+            if (idx[p] != map[2 * e + 1]) return 1;
+            v[map[2 * e]] = val[p];
+        }
+    }
+    return 0;
 }
 #endif
 
@@ -119,7 +149,9 @@ void bc_klu_fast_load(bc_klu_fast *f, SUNLinearSolver LS)
         f->uci = (int32_t *)malloc(c * sizeof(int32_t));
         f->lv = (double *)malloc(c * sizeof(double));
         f->uv = (double *)malloc(c * sizeof(double));
-        if (!f->lci || !f->uci || !f->lv || !f->uv) {
+        f->lmap = (int32_t *)malloc(2 * c * sizeof(int32_t));
+        f->umap = (int32_t *)malloc(2 * c * sizeof(int32_t));
+        if (!f->lci || !f->uci || !f->lv || !f->uv || !f->lmap || !f->umap) {
             free_rows(f);  /* the caller falls back to KLU's own solve */
             return;
         }
@@ -133,8 +165,20 @@ void bc_klu_fast_load(bc_klu_fast *f, SUNLinearSolver LS)
         if (!(ud[k] != 0.0)) return;
         f->rud[k] = 1.0 / ud[k];
     }
-    to_rows(f, LU, (const sunindextype *)N->Lip, Llen, 0, f->lrp, f->lci, f->lv);
-    to_rows(f, LU, (const sunindextype *)N->Uip, Ulen, 1, f->urp, f->uci, f->uv);
+    const sunindextype *Lip = (const sunindextype *)N->Lip, *Uip = (const sunindextype *)N->Uip;
+    const sunindextype *pat[6] = { f->P, f->Q, Lip, Llen, Uip, Ulen };
+    const size_t row = (size_t)f->n * sizeof(sunindextype);
+    int same = f->sig_ok;
+    for (int a = 0; a < 6 && same; ++a) same = memcmp(f->sig + a * f->n, pat[a], row) == 0;
+    /* a refactorisation keeps the pivots and the packing: only the values move */
+    if (same) same = refresh_rows(f, LU, Lip, Llen, 0, f->lmap, f->lv) == 0 &&
+                     refresh_rows(f, LU, Uip, Ulen, 1, f->umap, f->uv) == 0;
+    if (!same) {
+        to_rows(f, LU, Lip, Llen, 0, f->lrp, f->lci, f->lv, f->lmap);
+        to_rows(f, LU, Uip, Ulen, 1, f->urp, f->uci, f->uv, f->umap);
+        for (int a = 0; a < 6; ++a) memcpy(f->sig + a * f->n, pat[a], row);
+        f->sig_ok = 1;
+    }
     f->ready = 1;
 #else
     (void)LS;

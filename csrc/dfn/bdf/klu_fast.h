@@ -10,7 +10,9 @@
  * The solves run by rows: each factorisation's L and U are copied into row-major form, so that an
  * unknown is a sum of finished ones kept in a register, where KLU's column sweep stored every update
  * and loaded it back for the next column (on a nearly banded matrix its elimination tree is a path,
- * and that store-and-reload was the solve's chain).  Each row sums its terms in the order in which
+ * and that store-and-reload was the solve's chain).  While the pivots and the packing stay those of
+ * the last factorisation (a refactorisation keeps them; each entry's row is checked), only the values
+ * are copied, through a map.  Each row sums its terms in the order in which
  * the column sweep applied them (L: ascending columns; U: descending), so the result is the same
  * double as klu_solve's loops with the multiplication.
  *
@@ -37,7 +39,10 @@ typedef struct bc_klu_fast {
     int32_t *lci, *uci; /* their column indices, then values (capacity cap each) */
     double *lv, *uv;
     int32_t *next;
+    int32_t *lmap, *umap; /* per packed entry (column order): its row position and its row (2 cap) */
     int64_t cap;
+    sunindextype *sig;  /* the pattern the rows were built for: P, Q, Lip, Llen, Uip, Ulen (6n) */
+    int sig_ok;
 } bc_klu_fast;
 
 /* 0 ok, -1 out of memory. */
