@@ -68,8 +68,8 @@ static inline void column(const double *LU, sunindextype ip, sunindextype len, c
 
 #ifdef BC_HAVE_KLU
 /* One strict triangle (len/ip per column) into rows rp/ci/v; the columns are visited in ascending
- * order (L) or descending (U), which is the order of each row's terms.  map[e] receives the row
- * position of the e-th entry in that visiting order. */
+ * order (L) or descending (U), which is the order of each row's terms.  For the e-th entry in that
+ * visiting order, map[2e] receives its position in the rows and map[2e + 1] its row. */
 static void to_rows(bc_klu_fast *f, const double *LU, const sunindextype *ip, const sunindextype *len,
                     int descending, int32_t *rp, int32_t *ci, double *v, int32_t *map)
 {
