@@ -98,7 +98,9 @@ def test_linear_and_hermite_against_numpy_and_scipy():
 def test_builtin_slots_are_the_closed_forms():
     m = DFN(**SMALL)._model
     x = np.linspace(0.01, 0.95, 101)
-    np.testing.assert_array_equal(_core.dfn_curve(m, SLOT["ocp_neg"], x)[0], ocp.ocp_neg(x))
+    # to round-off, not bit for bit: on an AVX-512 CPU NumPy's vector exp differs from libm's (which
+    # the C calls) in the last bit at 4 of these 101 points (measured 2.2e-16 V on a Zen 5)
+    np.testing.assert_allclose(_core.dfn_curve(m, SLOT["ocp_neg"], x)[0], ocp.ocp_neg(x), rtol=0, atol=1e-15)
     np.testing.assert_allclose(_core.dfn_curve(m, SLOT["ocp_pos"], x)[0], ocp.ocp_pos(x), rtol=0, atol=1e-15)
     c = np.linspace(10.0, 3000.0, 50)
     np.testing.assert_allclose(_core.dfn_curve(m, SLOT["conductivity_e"], c)[0],
