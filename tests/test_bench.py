@@ -74,6 +74,36 @@ def test_header_names_the_cpu_and_the_blas(monkeypatch, tmp_path, capsys):
     assert head["sundials"]["battctl_built_major"] >= 6
 
 
+def test_both_sides_are_timed_in_alternation():
+    """A slow minute falls on both sides: after the warm-ups the timed calls alternate, the first
+    of a round turning from round to round, and a side with fewer repeats is spread over the
+    rounds instead of bunched at one end."""
+    calls: list = []
+    case = Case("alt", "records its calls", lambda: {}, lambda i: calls.append("ours"),
+                {"ref": lambda i: calls.append("ref")}, repeats=4, ref_repeats=2)
+    row = run_case(case, out=io.StringIO(), threads=1)
+    assert calls == ["ours", "ref"] + ["ours", "ref", "ours", "ref", "ours", "ours"]
+    assert len(row["ours_times_s"]) == 4 and len(row["references"]["ref"]["times_s"]) == 2
+    calls.clear()
+    runner.time_interleaved({"a": lambda i: calls.append("a"), "b": lambda i: calls.append("b")}, {},
+                            {"a": 3, "b": 3}, {"a": False, "b": False})
+    assert calls == ["a", "b", "b", "a", "a", "b"]
+
+
+def test_a_reference_that_cannot_import_is_skipped_and_battctl_still_timed():
+    def missing(_inputs):
+        raise ImportError("no module named 'elsewhere'")
+
+    for warm in (True, False):
+        case = Case("skip", "one reference missing", lambda: {}, lambda i: 1, {"gone": missing, "here": lambda i: 2},
+                    repeats=3, ref_warmup=warm)
+        text = io.StringIO()
+        row = run_case(case, out=text, threads=1)
+        assert row["references"]["gone"] == {"skipped": "no module named 'elsewhere'"}
+        assert len(row["ours_times_s"]) == 3 and len(row["references"]["here"]["times_s"]) == 3
+        assert "gone" in text.getvalue() and "skipped" in text.getvalue()
+
+
 def test_drive_instants_coincide_on_both_sides():
     rng = np.random.default_rng(3)
     prof = np.repeat(rng.uniform(-4.6, 6.9, 6), rng.integers(1, 4, 6))  # piecewise constant, some levels held

@@ -22,7 +22,7 @@ from typing import Any, Optional
 import numpy as np
 
 from .case_dfn import MESH_PYBAMM, _dv, _pybamm, _rms_max_mV, _same_cell_sei, ours_match, setup_match
-from .runner import Case, fmt_time, time_calls
+from .runner import OURS, Case, fmt_time, time_interleaved
 
 RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
 ATOL_PER_RTOL = 1e-2
@@ -83,15 +83,16 @@ def _measure(case: Case, n: int, threads: int, ref: dict) -> tuple[list[dict], d
     sweep, pyb, skipped = [], {}, None
     for rtol in RTOLS:
         inp = setup_match(rtol, rtol * ATOL_PER_RTOL)
-        med, times, ours = time_calls(case.ours, inp, n, threads=threads)
+        fns = {OURS: case.ours} if skipped is not None else {OURS: case.ours, "pybamm": _pybamm("match")}
+        timed = time_interleaved(fns, inp, {name: n for name in fns}, threads=threads)
+        med, times, ours = timed[OURS]
         entry = {"rtol": rtol, "atol": rtol * ATOL_PER_RTOL, "ours_median_s": med, "ours_times_s": times}
-        if skipped is None:
-            try:
-                pmed, ptimes, pyb[rtol] = time_calls(_pybamm("match"), inp, n, True, threads)
-                entry.update(pybamm_median_s=pmed, pybamm_times_s=ptimes, ratio=pmed / med,
-                             pybamm_setup_s=pyb[rtol]["setup_s"])
-            except ImportError as exc:
-                skipped = str(exc)
+        if isinstance(timed.get("pybamm"), ImportError):
+            skipped = str(timed["pybamm"])
+        elif "pybamm" in timed:
+            pmed, ptimes, pyb[rtol] = timed["pybamm"]
+            entry.update(pybamm_median_s=pmed, pybamm_times_s=ptimes, ratio=pmed / med,
+                         pybamm_setup_s=pyb[rtol]["setup_s"])
         (entry["ours_rms_mV"], entry["ours_max_mV"]), (entry["pybamm_rms_mV"], entry["pybamm_max_mV"]) = \
             _err(ours, ref), _err(pyb.get(rtol), ref)
         sweep.append(entry)

@@ -13,6 +13,8 @@ from typing import Any, Callable, Optional
 
 from .header import collect, lines, pinned
 
+OURS = "<battctl>"  # battctl's side among the implementations timed together (no reference is named so)
+
 
 @dataclass
 class Case:
@@ -114,6 +116,72 @@ def time_calls(fn: Callable[[dict], Any], inputs: dict, repeats: int, warmup: bo
     return statistics.median(times), times, result
 
 
+def time_interleaved(fns: dict[str, Callable[[dict], Any]], inputs: dict, repeats: dict[str, int],
+                     warmup: Optional[dict[str, bool]] = None, threads: int = 1) -> dict[str, Any]:
+    """Time several implementations on the same inputs, their calls in alternation.
+
+    On a machine whose speed drifts from minute to minute (the other tenants of a VM), timing one
+    implementation's calls in a block and then the other's lets a slow minute fall on one side
+    only, and the ratio moves with it.  Here the calls alternate: each round times every
+    implementation due in it, in an order that turns from one such round to the next, and an
+    implementation with fewer repeats than the most is spread evenly over the rounds.
+
+    Parameters
+    ----------
+    fns : dict of str to callable
+        ``fn(inputs) -> result`` by name.
+    inputs : dict
+        Their argument.
+    repeats : dict of str to int
+        Timed calls of each (at least 1).
+    warmup : dict of str to bool, optional
+        Call untimed first (default: all of them).
+    threads : int
+        BLAS/OpenMP pool limit in force during every call (:func:`battctl.bench.header.pinned`).
+
+    Returns
+    -------
+    dict
+        By name: ``(median [s], all times [s], first result)``, or the :class:`ImportError` with
+        which that implementation failed (the others go on without it).
+    """
+    warmup = {} if warmup is None else warmup
+    out: dict[str, Any] = {}
+    first: dict[str, Any] = {}
+    for name, fn in fns.items():
+        if warmup.get(name, True):
+            try:
+                with pinned(threads):
+                    first[name] = fn(inputs)  # warm-up (and the result to check)
+            except ImportError as exc:
+                out[name] = exc
+    live = [name for name in fns if name not in out]
+    rounds = max([repeats[name] for name in live] or [0])
+    due = {name: {(j * rounds) // repeats[name] for j in range(repeats[name])} for name in live}
+    times: dict[str, list[float]] = {name: [] for name in live}
+    turn = 0  # rounds so far with more than one call: the order turns with each of them
+    for r in range(rounds):
+        now = [name for name in live if r in due[name]]
+        now = now[turn % len(now):] + now[:turn % len(now)]
+        turn += len(now) > 1
+        for name in now:
+            if name in out:
+                continue
+            try:
+                with pinned(threads):  # per call: pools a reference loaded on its first call are limited too
+                    t0 = time.perf_counter()
+                    res = fns[name](inputs)
+                    times[name].append(time.perf_counter() - t0)
+            except ImportError as exc:  # a reference not warmed up fails on its first timed call
+                out[name] = exc
+                continue
+            first.setdefault(name, res)
+    for name in live:
+        if name not in out:
+            out[name] = (statistics.median(times[name]), times[name], first[name])
+    return out
+
+
 def fmt_time(seconds: float) -> str:
     """A duration in the runner's fixed-width style (s, ms or us)."""
     if seconds >= 1:
@@ -170,24 +238,28 @@ def run_case(case: Case, repeats: Optional[int] = None, out=None, threads: Optio
         return case.run(case, repeats, threads, out)
     inputs = case.setup()
     n = repeats or case.repeats
-    med, times, ours_res = time_calls(case.ours, inputs, n, threads=threads)
-    row = {"case": case.name, "description": case.description, "target": case.target, "threads": threads,
-           "ours_median_s": med, "ours_times_s": times, "references": {}}
+    rn = case.ref_repeats or n
     print(f"\n[{case.name}] {case.description}", file=out)
     if case.target:
         print(f"  target: {case.target}", file=out)
+    timed = time_interleaved({OURS: case.ours, **case.references}, inputs,
+                             {OURS: n, **{name: rn for name in case.references}},
+                             {OURS: True, **{name: case.ref_warmup for name in case.references}}, threads)
+    if isinstance(timed[OURS], ImportError):
+        raise timed[OURS]
+    med, times, ours_res = timed[OURS]
+    row = {"case": case.name, "description": case.description, "target": case.target, "threads": threads,
+           "ours_median_s": med, "ours_times_s": times, "references": {}}
     print(f"  {'battctl':<34s} median {fmt_time(med)}   (n={n})", file=out)
     if scaling is not None and scaling != threads:
         _scaled(case, inputs, n, med, scaling, out, row)
     ref_results = {}
-    for rname, rfn in case.references.items():
-        try:
-            rn = case.ref_repeats or n
-            rmed, rtimes, rres = time_calls(rfn, inputs, rn, case.ref_warmup, threads)
-        except ImportError as exc:
-            print(f"  {rname:<34s} skipped: {exc}", file=out)
-            row["references"][rname] = {"skipped": str(exc)}
+    for rname in case.references:
+        if isinstance(timed[rname], ImportError):
+            print(f"  {rname:<34s} skipped: {timed[rname]}", file=out)
+            row["references"][rname] = {"skipped": str(timed[rname])}
             continue
+        rmed, rtimes, rres = timed[rname]
         ref_results[rname] = rres
         ratio = rmed / med if med > 0 else float("inf")
         note = case.ref_notes.get(rname, "")
@@ -228,7 +300,8 @@ def main(argv: Optional[list[str]] = None, prog: str = "python -m battctl.bench"
 
     set_num_threads(args.threads)
     head = collect(args.threads)
-    print(f"battctl benchmark runner: {args.threads} thread(s); ratio = reference median / battctl median")
+    print(f"battctl benchmark runner: {args.threads} thread(s); ratio = reference median / battctl median, "
+          "the calls of both timed in alternation")
     for line in lines(head):
         print(f"  {line}")
     if args.scaling is not None and args.scaling < 1:
