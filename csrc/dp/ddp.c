@@ -236,7 +236,7 @@ BC_INLINE void ddp_pair2(const ddp_step *st, const bc_ddp_axis *a1, int64_t s, i
  * those of ddp_states (a product with a zero weight is dropped, as the generic loop skips it), so
  * values and policies are the same bit for bit (the tests compare both with the NumPy twin).
  */
-static void ddp_states2(const ddp_step *st, int64_t begin, int64_t end)
+BC_INLINE void ddp_states2(const ddp_step *st, int64_t begin, int64_t end)
 {
     const bc_ddp_axis *a0 = &st->tab->axis[0], *a1 = &st->tab->axis[1];
     const int64_t n1 = st->pb->shape[1];
@@ -258,6 +258,7 @@ static void ddp_states2(const ddp_step *st, int64_t begin, int64_t end)
     }
 }
 
+BC_HOT_CLONES
 static int ddp_range(void *ctx, int64_t begin, int64_t end)
 {
     const ddp_step *st = (const ddp_step *)ctx;
