@@ -101,19 +101,10 @@ def time_calls(fn: Callable[[dict], Any], inputs: dict, repeats: int, warmup: bo
     (float, list of float, object)
         Median [s], all times [s], and the first call's result.
     """
-    result = None
-    if warmup:
-        with pinned(threads):
-            result = fn(inputs)  # warm-up (and the result to check)
-    times = []
-    for _ in range(repeats):
-        with pinned(threads):  # per call: pools a reference loaded on its first call are limited too
-            t0 = time.perf_counter()
-            out = fn(inputs)
-            times.append(time.perf_counter() - t0)
-        if result is None:
-            result = out
-    return statistics.median(times), times, result
+    timed = time_interleaved({"fn": fn}, inputs, {"fn": repeats}, {"fn": warmup}, threads)["fn"]
+    if isinstance(timed, ImportError):
+        raise timed
+    return timed
 
 
 def time_interleaved(fns: dict[str, Callable[[dict], Any]], inputs: dict, repeats: dict[str, int],
