@@ -22,7 +22,7 @@ int bc_klu_fast_alloc(bc_klu_fast *f, int64_t n)
     f->lrp = (int32_t *)malloc((m + 1) * sizeof(int32_t));
     f->urp = (int32_t *)malloc((m + 1) * sizeof(int32_t));
     f->next = (int32_t *)malloc((m + 1) * sizeof(int32_t));
-    f->sig = (sunindextype *)malloc(6 * m * sizeof(sunindextype));
+    f->sig = (sunindextype *)malloc(2 * m * sizeof(sunindextype));
     if (!f->rud || !f->x || !f->lrp || !f->urp || !f->next || !f->sig) {
         bc_klu_fast_free(f);
         return -1;
@@ -67,11 +67,12 @@ static inline void column(const double *LU, sunindextype ip, sunindextype len, c
 }
 
 #ifdef BC_HAVE_KLU
-/* One strict triangle (len/ip per column) into rows rp/ci/v; the columns are visited in ascending
- * order (L) or descending (U), which is the order of each row's terms.  For the e-th entry in that
- * visiting order, map[2e] receives its position in the rows and map[2e + 1] its row. */
+/* The row pattern rp/ci of one strict triangle (len/ip per column); the columns are visited in
+ * ascending order (L) or descending (U), which is the order of each row's terms.  For the e-th entry
+ * in that visiting order, map[2e] receives its position in the rows and map[2e + 1] its row; the
+ * values follow by refresh_rows. */
 static void to_rows(bc_klu_fast *f, const double *LU, const sunindextype *ip, const sunindextype *len,
-                    int descending, int32_t *rp, int32_t *ci, double *v, int32_t *map)
+                    int descending, int32_t *rp, int32_t *ci, int32_t *map)
 {
     const int64_t n = f->n;
     int32_t *next = f->next;
@@ -94,7 +95,6 @@ static void to_rows(bc_klu_fast *f, const double *LU, const sunindextype *ip, co
         for (sunindextype p = 0; p < len[j]; ++p) {
             const int32_t q = next[idx[p]]++;
             ci[q] = (int32_t)j;
-            v[q] = val[p];
             map[2 * e] = q;
             map[2 * e + 1] = (int32_t)idx[p];
             ++e;
@@ -102,8 +102,8 @@ static void to_rows(bc_klu_fast *f, const double *LU, const sunindextype *ip, co
     }
 }
 
-/* The values of a triangle whose rows were built by to_rows with the same column pointers; 0 done,
- * 1 an entry's row is not the one the map was built for (the caller rebuilds). */
+/* The values of a triangle into the rows to_rows built for the same column lengths; 0 done, 1 an
+ * entry's row is not the one the map was built for (the caller rebuilds). */
 static int refresh_rows(const bc_klu_fast *f, const double *LU, const sunindextype *ip, const sunindextype *len,
                         int descending, const int32_t *map, double *v)
 {
@@ -166,17 +166,19 @@ void bc_klu_fast_load(bc_klu_fast *f, SUNLinearSolver LS)
         f->rud[k] = 1.0 / ud[k];
     }
     const sunindextype *Lip = (const sunindextype *)N->Lip, *Uip = (const sunindextype *)N->Uip;
-    const sunindextype *pat[6] = { f->P, f->Q, Lip, Llen, Uip, Ulen };
+    /* the rows live in the permuted index space, so they depend only on each column's length and
+     * entry rows: a refactorisation keeps both, and only the values move */
     const size_t row = (size_t)f->n * sizeof(sunindextype);
-    int same = f->sig_ok;
-    for (int a = 0; a < 6 && same; ++a) same = memcmp(f->sig + a * f->n, pat[a], row) == 0;
-    /* a refactorisation keeps the pivots and the packing: only the values move */
-    if (same) same = refresh_rows(f, LU, Lip, Llen, 0, f->lmap, f->lv) == 0 &&
-                     refresh_rows(f, LU, Uip, Ulen, 1, f->umap, f->uv) == 0;
+    int same = f->sig_ok && memcmp(f->sig, Llen, row) == 0 && memcmp(f->sig + f->n, Ulen, row) == 0 &&
+               refresh_rows(f, LU, Lip, Llen, 0, f->lmap, f->lv) == 0 &&
+               refresh_rows(f, LU, Uip, Ulen, 1, f->umap, f->uv) == 0;
     if (!same) {
-        to_rows(f, LU, Lip, Llen, 0, f->lrp, f->lci, f->lv, f->lmap);
-        to_rows(f, LU, Uip, Ulen, 1, f->urp, f->uci, f->uv, f->umap);
-        for (int a = 0; a < 6; ++a) memcpy(f->sig + a * f->n, pat[a], row);
+        to_rows(f, LU, Lip, Llen, 0, f->lrp, f->lci, f->lmap);
+        to_rows(f, LU, Uip, Ulen, 1, f->urp, f->uci, f->umap);
+        refresh_rows(f, LU, Lip, Llen, 0, f->lmap, f->lv);  /* the map was just built: rows agree */
+        refresh_rows(f, LU, Uip, Ulen, 1, f->umap, f->uv);
+        memcpy(f->sig, Llen, row);
+        memcpy(f->sig + f->n, Ulen, row);
         f->sig_ok = 1;
     }
     f->ready = 1;

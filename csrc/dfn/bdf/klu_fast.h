@@ -10,8 +10,8 @@
  * The solves run by rows: each factorisation's L and U are copied into row-major form, so that an
  * unknown is a sum of finished ones kept in a register, where KLU's column sweep stored every update
  * and loaded it back for the next column (on a nearly banded matrix its elimination tree is a path,
- * and that store-and-reload was the solve's chain).  While the pivots and the packing stay those of
- * the last factorisation (a refactorisation keeps them; each entry's row is checked), only the values
+ * and that store-and-reload was the solve's chain).  While each column's length and entry rows stay
+ * those of the last factorisation (a refactorisation keeps them; both are checked), only the values
  * are copied, through a map.  Each row sums its terms in the order in which
  * the column sweep applied them (L: ascending columns; U: descending), so the result is the same
  * double as klu_solve's loops with the multiplication.
@@ -41,7 +41,7 @@ typedef struct bc_klu_fast {
     int32_t *next;
     int32_t *lmap, *umap; /* per packed entry (column order): its row position and its row (2 cap) */
     int64_t cap;
-    sunindextype *sig;  /* the pattern the rows were built for: P, Q, Lip, Llen, Uip, Ulen (6n) */
+    sunindextype *sig;  /* the column lengths the rows were built for: Llen, Ulen (2n) */
     int sig_ok;
 } bc_klu_fast;
 
